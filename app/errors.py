@@ -1,0 +1,33 @@
+"""Typed errors of predforce: every bad input names the field and the value."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class PredforceError(Exception):
+    """Base class of every error raised on purpose by predforce."""
+
+
+class ConfigError(PredforceError, ValueError):
+    """A user-supplied value (scenario field, CLI option, argument) is invalid.
+
+    Attributes:
+        field: dotted name of the offending field, e.g. ``path.points[3]``.
+        value: the value that was rejected.
+    """
+
+    def __init__(self, field: str, value: Any, reason: str) -> None:
+        self.field = field
+        self.value = value
+        self.reason = reason
+        super().__init__(f"{field}={_short_repr(value)}: {reason}")
+
+
+class UnreachableError(PredforceError):
+    """The robot cannot place its tool at a requested pose (inverse kinematics failed)."""
+
+
+def _short_repr(value: Any, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -1,0 +1,293 @@
+"""Scenario files (METHOD.md 5.1): loading, validation and the built-in scenarios.
+
+A scenario is a YAML or JSON mapping. Every field is validated here, at the boundary:
+a bad value raises :class:`~predforce.errors.ConfigError` naming the field and the value.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+from predforce.errors import ConfigError
+
+MODES = ("auto", "model-based", "force-accommodation")
+ESTIMATORS = ("displacement", "window", "circle")
+SOLVERS = ("osqp", "daqp", "quadprog")
+DEFAULT_SCENARIO = "hinge-panel"
+
+
+@dataclass(frozen=True)
+class ModelError:
+    """How the true path differs from the designed one (applied to the plant in every mode).
+
+    Attributes:
+        axis_tilt_deg: tilt of the hinge axis (or of the whole path about its start) [deg].
+        radius_error_ratio: relative error of the radius (hinge, screw) or scale of the path.
+        offset_m: translation of the true path from the designed one [m].
+    """
+
+    axis_tilt_deg: float = 0.0
+    radius_error_ratio: float = 0.0
+    offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def is_zero(self) -> bool:
+        """True when the true path is the designed path."""
+        return (
+            self.axis_tilt_deg == 0.0 and self.radius_error_ratio == 0.0 and not any(self.offset_m)
+        )
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario. Units are SI; names carry the unit where it could be doubted."""
+
+    path: Mapping[str, Any]
+    name: str = "scenario"
+    description: str = ""
+    robot: str = "panda"
+    robot_base_position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    robot_base_rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    stiffness_n_per_m: float = 2000.0
+    rotational_stiffness_n_m_per_rad: float = 20.0
+    target_force_n: float = 10.0
+    damping_n_s_per_m: float = 200.0
+    friction_n: float = 1.0
+    latch_release_force_n: float = 5.0
+    mode: str = "auto"
+    duration_s: float = 20.0
+    dt_s: float = 0.001
+    delay_s: float = 0.0
+    seed: int = 0
+    measurement_noise_m: float = 0.0
+    estimator: str = "circle"
+    estimator_params: Mapping[str, float] = field(default_factory=dict)
+    max_command_speed_m_per_s: float = 0.25
+    max_command_rate_rad_per_s: float = 1.0
+    solver: str = "osqp"
+    initial_tangent: tuple[float, float, float] | None = None
+    model_error: ModelError = field(default_factory=ModelError)
+    stop_on_completion: bool = True
+
+    def with_overrides(self, **overrides: Any) -> Scenario:
+        """A copy with some fields replaced (``None`` values are ignored), re-validated."""
+        data = scenario_to_dict(self)
+        data.update({k: v for k, v in overrides.items() if v is not None})
+        return scenario_from_dict(data)
+
+
+# ----------------------------------------------------------------------------- validation
+
+_SIMPLE_NUMBERS: dict[str, tuple[float, float, bool]] = {
+    # name: (lower bound, upper bound, lower bound exclusive)
+    "stiffness_n_per_m": (0.0, 1e7, True),
+    "rotational_stiffness_n_m_per_rad": (0.0, 1e6, False),
+    "target_force_n": (0.0, 1e4, True),
+    "damping_n_s_per_m": (0.0, 1e7, True),
+    "friction_n": (0.0, 1e4, False),
+    "latch_release_force_n": (0.0, 1e4, False),
+    "duration_s": (0.0, 1e5, True),
+    "dt_s": (1e-5, 0.1, False),
+    "delay_s": (0.0, 60.0, False),
+    "measurement_noise_m": (0.0, 0.05, False),
+    "max_command_speed_m_per_s": (0.0, 10.0, True),
+    "max_command_rate_rad_per_s": (0.0, 100.0, True),
+}
+
+
+def _number(value: Any, name: str, lo: float, hi: float, lo_exclusive: bool) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(name, value, "must be a number")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ConfigError(name, value, "must be finite")
+    if number < lo or (lo_exclusive and number == lo) or number > hi:
+        bound = f"> {lo:g}" if lo_exclusive else f">= {lo:g}"
+        raise ConfigError(name, value, f"must be {bound} and <= {hi:g}")
+    return number
+
+
+def _vector3(value: Any, name: str) -> tuple[float, float, float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise ConfigError(name, value, "must be a list of 3 numbers")
+    return tuple(  # type: ignore[return-value]
+        _number(v, f"{name}[{i}]", -1e6, 1e6, False) for i, v in enumerate(value)
+    )
+
+
+def _choice(value: Any, name: str, valid: tuple[str, ...]) -> str:
+    if value not in valid:
+        raise ConfigError(name, value, f"valid values: {', '.join(valid)}")
+    return str(value)
+
+
+def _model_error(value: Any) -> ModelError:
+    if not isinstance(value, Mapping):
+        raise ConfigError("model_error", value, "must be a mapping")
+    known = {"axis_tilt_deg", "radius_error_ratio", "offset_m"}
+    for key in value:
+        if key not in known:
+            raise ConfigError(
+                f"model_error.{key}", value[key], f"unknown key; valid: {sorted(known)}"
+            )
+    return ModelError(
+        axis_tilt_deg=_number(
+            value.get("axis_tilt_deg", 0.0), "model_error.axis_tilt_deg", -45, 45, False
+        ),
+        radius_error_ratio=_number(
+            value.get("radius_error_ratio", 0.0), "model_error.radius_error_ratio", -0.9, 10, False
+        ),
+        offset_m=_vector3(value.get("offset_m", [0.0, 0.0, 0.0]), "model_error.offset_m"),
+    )
+
+
+def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
+    """Validate a scenario mapping and build a :class:`Scenario`.
+
+    Raises:
+        ConfigError: an unknown key, a missing ``path`` or any invalid value.
+    """
+    if not isinstance(data, Mapping):
+        raise ConfigError("scenario", data, "must be a mapping of fields")
+    valid_keys = set(Scenario.__dataclass_fields__) | {"robot_base"}
+    for key in data:
+        if key not in valid_keys:
+            raise ConfigError(
+                key, data[key], f"unknown field; valid: {', '.join(sorted(valid_keys))}"
+            )
+    if "path" not in data:
+        raise ConfigError("path", None, "a scenario needs a path")
+    if not isinstance(data["path"], Mapping):
+        raise ConfigError("path", data["path"], "must be a mapping with a 'type'")
+    kwargs: dict[str, Any] = {"path": dict(data["path"])}
+    for name, (lo, hi, excl) in _SIMPLE_NUMBERS.items():
+        if name in data:
+            kwargs[name] = _number(data[name], name, lo, hi, excl)
+    for name in ("name", "description"):
+        if name in data:
+            if not isinstance(data[name], str):
+                raise ConfigError(name, data[name], "must be a string")
+            kwargs[name] = data[name]
+    if "robot" in data:
+        if not isinstance(data["robot"], str):
+            raise ConfigError("robot", data["robot"], "must be a robot name (a string)")
+        kwargs["robot"] = data["robot"]
+    if "mode" in data:
+        kwargs["mode"] = _choice(data["mode"], "mode", MODES)
+    if "estimator" in data:
+        kwargs["estimator"] = _choice(data["estimator"], "estimator", ESTIMATORS)
+    if "estimator_params" in data:
+        params = data["estimator_params"]
+        if not isinstance(params, Mapping):
+            raise ConfigError("estimator_params", params, "must be a mapping")
+        kwargs["estimator_params"] = {
+            str(k): _number(v, f"estimator_params.{k}", 0.0, 10.0, True) for k, v in params.items()
+        }
+    if "solver" in data:
+        kwargs["solver"] = _choice(data["solver"], "solver", SOLVERS)
+    if "seed" in data:
+        seed = data["seed"]
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ConfigError("seed", seed, "must be an integer >= 0")
+        kwargs["seed"] = seed
+    if "stop_on_completion" in data:
+        if not isinstance(data["stop_on_completion"], bool):
+            raise ConfigError(
+                "stop_on_completion", data["stop_on_completion"], "must be true or false"
+            )
+        kwargs["stop_on_completion"] = data["stop_on_completion"]
+    base = data.get("robot_base")
+    if base is not None:
+        if not isinstance(base, Mapping) or not set(base) <= {"position_m", "rpy_deg"}:
+            raise ConfigError(
+                "robot_base", base, "must be {position_m: [x, y, z], rpy_deg: [r, p, y]}"
+            )
+        kwargs["robot_base_position_m"] = _vector3(
+            base.get("position_m", [0, 0, 0]), "robot_base.position_m"
+        )
+        kwargs["robot_base_rpy_deg"] = _vector3(
+            base.get("rpy_deg", [0, 0, 0]), "robot_base.rpy_deg"
+        )
+    for name in ("robot_base_position_m", "robot_base_rpy_deg"):
+        if name in data:
+            kwargs[name] = _vector3(data[name], name)
+    if data.get("initial_tangent") is not None:
+        tangent = _vector3(data["initial_tangent"], "initial_tangent")
+        if math.hypot(*tangent) < 1e-9:
+            raise ConfigError("initial_tangent", data["initial_tangent"], "must not be zero")
+        kwargs["initial_tangent"] = tangent
+    if "model_error" in data:
+        error = data["model_error"]
+        kwargs["model_error"] = error if isinstance(error, ModelError) else _model_error(error)
+    if kwargs.get("dt_s", 0.001) > kwargs.get("duration_s", 20.0):
+        raise ConfigError("dt_s", kwargs.get("dt_s"), "must not exceed duration_s")
+    return Scenario(**kwargs)
+
+
+def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
+    """Plain-data form of a scenario (JSON/YAML serialisable)."""
+    data = asdict(scenario)
+    data["path"] = json.loads(json.dumps(scenario.path))
+    data["model_error"] = {
+        **asdict(scenario.model_error),
+        "offset_m": list(scenario.model_error.offset_m),
+    }
+    for key in ("robot_base_position_m", "robot_base_rpy_deg", "initial_tangent"):
+        if data[key] is not None:
+            data[key] = list(data[key])
+    data["estimator_params"] = dict(scenario.estimator_params)
+    return data
+
+
+# ----------------------------------------------------------------------------- loading
+
+
+def builtin_scenario_names() -> tuple[str, ...]:
+    """Names of the scenarios shipped with predforce (``predforce scenarios`` lists them)."""
+    folder = resources.files("predforce") / "scenarios"
+    return tuple(
+        sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
+    )
+
+
+def _read_mapping(text: str, source: str) -> Mapping[str, Any]:
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise ConfigError("scenario", source, f"not valid YAML/JSON: {error}") from None
+    if not isinstance(data, Mapping):
+        raise ConfigError("scenario", source, "must contain a mapping of fields")
+    return data
+
+
+def load_scenario(name_or_path: str | Path | None = None) -> Scenario:
+    """Load a built-in scenario by name, or a YAML/JSON scenario file by path.
+
+    ``None`` gives the embedded default (the Panda unfolding a hinged truss panel).
+    """
+    if name_or_path is None:
+        name_or_path = DEFAULT_SCENARIO
+    text_name = str(name_or_path)
+    if text_name in builtin_scenario_names():
+        source = resources.files("predforce") / "scenarios" / f"{text_name}.yaml"
+        data = dict(_read_mapping(source.read_text(), text_name))
+        data.setdefault("name", text_name)
+        return scenario_from_dict(data)
+    path = Path(text_name)
+    if not path.is_file():
+        raise ConfigError(
+            "scenario",
+            text_name,
+            "no such file and not a built-in scenario; built-ins: "
+            + ", ".join(builtin_scenario_names()),
+        )
+    data = dict(_read_mapping(path.read_text(), text_name))
+    data.setdefault("name", path.stem)
+    return scenario_from_dict(data)

@@ -1,0 +1,295 @@
+"""The closed loop in simulation: plant -> measurement -> command source -> QP -> arm.
+
+One control cycle of length ``dt_s``, at time ``t = k dt_s``:
+
+1. the truss plant gives the point of action Pt (and the grasp orientation); the
+   measurement adds seeded noise and crosses the downlink (``delay_s`` late);
+2. the mode's command source computes the target command Pd from that measurement;
+3. the command moves from the last command toward Pd, rate-limited, and crosses the
+   uplink (``delay_s`` late);
+4. the joint-velocity QP moves the arm toward the received command; q integrates and the
+   tool position FK(q) is the command position Pc in force;
+5. the applied force F = fp (Pc - Pt) and the torque k_rot log(R_tool R_grasp^T) are
+   logged and drive the plant through the cycle.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from predforce.control.modes import (
+    CommandGenerator,
+    ForceAccommodationGenerator,
+    Measurement,
+    ModelBasedGenerator,
+    PredictiveForceGenerator,
+)
+from predforce.control.qp import ArmController, solve_ik
+from predforce.control.rule import RateLimit, step_toward
+from predforce.control.tangent import make_estimator
+from predforce.errors import ConfigError, UnreachableError
+from predforce.metrics import compute_metrics
+from predforce.robots.model_error import perturb_path_spec
+from predforce.robots.paths import ConstraintPath, path_from_spec
+from predforce.robots.registry import Robot, load_robot
+from predforce.robots.truss import TrussPlant
+from predforce.runlog import RunLog
+from predforce.scenario import Scenario, scenario_to_dict
+
+REACH_CHECK_SAMPLES = 9
+
+
+@dataclass
+class RunResult:
+    """Everything a run produced: the metrics, the log and the objects that made them."""
+
+    scenario: Scenario
+    metrics: dict[str, Any]
+    log: RunLog
+    robot: Robot
+    true_path: ConstraintPath
+    nominal_path: ConstraintPath
+    wall_time_s: float
+
+
+@dataclass
+class _Setup:
+    robot: Robot
+    nominal_path: ConstraintPath
+    true_path: ConstraintPath
+    q_start: np.ndarray
+    grasp_rotation0: np.ndarray
+
+
+def robot_base_pose(scenario: Scenario) -> pin.SE3:
+    """The robot base's placement in the world from the scenario."""
+    rpy = np.deg2rad(np.asarray(scenario.robot_base_rpy_deg, float))
+    return pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.asarray(scenario.robot_base_position_m, float))
+
+
+def build_paths(scenario: Scenario) -> tuple[ConstraintPath, ConstraintPath]:
+    """(nominal path as designed, true path the plant follows)."""
+    nominal = path_from_spec(scenario.path)
+    error = scenario.model_error
+    if error.is_zero:
+        return nominal, nominal
+    true_spec = perturb_path_spec(
+        scenario.path, error.axis_tilt_deg, error.radius_error_ratio, error.offset_m
+    )
+    return nominal, path_from_spec(true_spec, field="path (with model_error)")
+
+
+def _setup(scenario: Scenario) -> _Setup:
+    robot = load_robot(scenario.robot, base_pose=robot_base_pose(scenario))
+    nominal, true_path = build_paths(scenario)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.q_home)
+    grasp_rotation0 = data.oMf[robot.tool_frame_id].rotation.copy()
+    try:
+        q_start = solve_ik(robot, true_path.point(0.0), grasp_rotation0, q_start=robot.q_home)
+        q = q_start
+        for s in np.linspace(0.0, true_path.length_m, REACH_CHECK_SAMPLES)[1:]:
+            q = solve_ik(
+                robot, true_path.point(s), true_path.rotation(s) @ grasp_rotation0, q_start=q
+            )
+    except UnreachableError as error:
+        raise ConfigError(
+            "path", scenario.path.get("type"), f"out of reach of robot {robot.name!r}: {error}"
+        ) from None
+    return _Setup(robot, nominal, true_path, q_start, grasp_rotation0)
+
+
+def _generator(scenario: Scenario, setup: _Setup) -> CommandGenerator:
+    initial_tangent = (
+        np.asarray(scenario.initial_tangent, float)
+        if scenario.initial_tangent is not None
+        else setup.nominal_path.tangent(0.0)
+    )
+    initial_tangent = initial_tangent / np.linalg.norm(initial_tangent)
+    if scenario.mode == "auto":
+        estimator = make_estimator(
+            scenario.estimator, initial_tangent=initial_tangent, **scenario.estimator_params
+        )
+        return PredictiveForceGenerator(
+            estimator,
+            scenario.target_force_n,
+            scenario.stiffness_n_per_m,
+            lead_s=scenario.dt_s + 2.0 * scenario.delay_s,
+            dt_s=scenario.dt_s,
+        )
+    if scenario.mode == "model-based":
+        return ModelBasedGenerator(
+            setup.nominal_path,
+            setup.grasp_rotation0,
+            scenario.target_force_n,
+            scenario.stiffness_n_per_m,
+        )
+    if scenario.mode == "force-accommodation":
+        return ForceAccommodationGenerator(
+            scenario.target_force_n * initial_tangent, scenario.stiffness_n_per_m
+        )
+    raise ConfigError("mode", scenario.mode, "not a mode of this runner")
+
+
+def _turn_toward(rotation: np.ndarray, target: np.ndarray, max_turn_rad: float) -> np.ndarray:
+    error = pin.log3(target @ rotation.T)
+    angle = float(np.linalg.norm(error))
+    if angle <= max_turn_rad:
+        return target
+    return pin.exp3(error * (max_turn_rad / angle)) @ rotation
+
+
+class _DelayLine:
+    """A FIFO that hands each item back ``cycles`` calls later (the first items repeat)."""
+
+    def __init__(self, cycles: int) -> None:
+        self._queue: deque[Any] = deque(maxlen=cycles + 1)
+
+    def push(self, item: Any) -> Any:
+        self._queue.append(item)
+        return self._queue[0]
+
+
+def simulate(
+    scenario: Scenario,
+    out_dir: Path | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> RunResult:
+    """Run one scenario in closed loop; write log.csv and metrics.json to ``out_dir`` if given.
+
+    Args:
+        scenario: a validated scenario.
+        out_dir: folder for ``log.csv`` (streamed) and ``metrics.json`` (atomic).
+        progress: called as ``progress(cycle, total_cycles)`` every 100 cycles.
+    """
+    wall_start = time.perf_counter()
+    setup = _setup(scenario)
+    robot, true_path = setup.robot, setup.true_path
+    dt_s = scenario.dt_s
+    total_cycles = math.floor(scenario.duration_s / dt_s + 1e-9)
+    rng = np.random.default_rng(scenario.seed)
+    generator = _generator(scenario, setup)
+    controller = ArmController(robot, solver=scenario.solver)
+    plant = TrussPlant(
+        true_path,
+        damping_n_s_per_m=scenario.damping_n_s_per_m,
+        friction_n=scenario.friction_n,
+        latch_release_force_n=scenario.latch_release_force_n,
+    )
+    rate = RateLimit(scenario.max_command_speed_m_per_s, scenario.max_command_rate_rad_per_s)
+    max_step_m, max_turn_rad = rate.max_step_m(dt_s), rate.max_turn_rad(dt_s)
+    delay_cycles = round(scenario.delay_s / dt_s)
+    downlink, uplink = _DelayLine(delay_cycles), _DelayLine(delay_cycles)
+
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    log = RunLog(robot.nq, path=out_dir / "log.csv" if out_dir is not None else None)
+    model, data = robot.model, robot.model.createData()
+    q = setup.q_start.copy()
+    pin.framesForwardKinematics(model, data, q)
+    p_sent = data.oMf[robot.tool_frame_id].translation.copy()
+    rotation_sent = data.oMf[robot.tool_frame_id].rotation.copy()
+    stiffness = scenario.stiffness_n_per_m
+    k_rot = scenario.rotational_stiffness_n_m_per_rad
+    noise_m = scenario.measurement_noise_m
+    length_m = true_path.length_m
+    qp_failures = 0
+    interrupted: str | None = None
+    row = np.empty(len(log.columns) - 1)
+    nq = robot.nq
+    try:
+        for k in range(total_cycles):
+            t_s = k * dt_s
+            state = plant.state
+            p_act = state.point
+            rotation_grasp = state.rotation @ setup.grasp_rotation0
+            p_meas = p_act + rng.normal(0.0, noise_m, 3) if noise_m > 0 else p_act
+            measurement = downlink.push(Measurement(t_s, p_meas, rotation_grasp))
+            target = generator.target(measurement)
+            p_sent = step_toward(p_sent, target.p_target, max_step_m)
+            rotation_sent = _turn_toward(rotation_sent, target.rotation_target, max_turn_rad)
+            p_received, rotation_received = uplink.push((p_sent, rotation_sent))
+            result = controller.step(q, p_received, rotation_received, dt_s)
+            if not result.success:
+                qp_failures += 1
+            q = pin.integrate(model, q, result.v * dt_s)
+            pin.framesForwardKinematics(model, data, q)
+            tool = data.oMf[robot.tool_frame_id]
+            p_cmd = tool.translation
+            force = stiffness * (p_cmd - p_act)
+            torque = k_rot * pin.log3(tool.rotation @ rotation_grasp.T)
+            row[0] = t_s
+            row[1] = state.s_m
+            row[2:5] = p_act
+            row[5:8] = p_cmd
+            row[8:11] = target.p_target
+            row[11:14] = force
+            row[14 : 14 + nq] = q
+            row[14 + nq : 17 + nq] = target.tangent
+            row[17 + nq] = target.tangent_valid
+            row[18 + nq] = result.success
+            row[19 + nq] = state.latched
+            row[20 + nq : 23 + nq] = torque
+            log.append(scenario.mode, row)
+            if progress is not None and k % 100 == 0:
+                progress(k, total_cycles)
+            if scenario.stop_on_completion and state.s_m >= 0.99 * length_m:
+                break
+            plant.step(force, torque, dt_s)
+    except KeyboardInterrupt:
+        interrupted = "KeyboardInterrupt"
+    finally:
+        log.close()
+    metrics = _metrics(scenario, setup, log)
+    metrics.update(
+        {
+            "mode": scenario.mode,
+            "robot": robot.name,
+            "scenario": scenario.name,
+            "cycles": len(log),
+            "qp_failures": qp_failures,
+            "interrupted": interrupted is not None,
+            "interrupt_reason": interrupted,
+            "wall_time_s": time.perf_counter() - wall_start,
+        }
+    )
+    if out_dir is not None:
+        _write_json_atomic(out_dir / "metrics.json", metrics)
+        _write_json_atomic(out_dir / "scenario.json", scenario_to_dict(scenario))
+    result_obj = RunResult(
+        scenario, metrics, log, robot, true_path, setup.nominal_path, metrics["wall_time_s"]
+    )
+    if interrupted is not None:
+        raise KeyboardInterrupt
+    return result_obj
+
+
+def _metrics(scenario: Scenario, setup: _Setup, log: RunLog) -> dict[str, Any]:
+    numeric = log.numeric
+    nq = setup.robot.nq
+    return compute_metrics(
+        setup.true_path,
+        t_s=numeric[:, 0],
+        s_m=numeric[:, 1],
+        force_n=numeric[:, 11:14],
+        q=numeric[:, 14 : 14 + nq],
+        q_min=setup.robot.q_min,
+        q_max=setup.robot.q_max,
+        target_force_n=scenario.target_force_n,
+    )
+
+
+def _write_json_atomic(path: Path, payload: dict[str, Any]) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(payload, indent=2) + "\n")
+    os.replace(tmp, path)

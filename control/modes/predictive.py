@@ -1,0 +1,62 @@
+"""Automatic mode: the predictive-force rule driven by a model-free tangent estimate."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+from predforce.control.modes.base import CommandGenerator, CommandTarget, Measurement
+from predforce.control.orientation import OrientationFollower
+from predforce.control.rule import target_command
+from predforce.control.tangent import TangentEstimator
+
+
+class PredictiveForceGenerator(CommandGenerator):
+    """Pd = Pt' + |Fd| T / fp, with T estimated from the history of Pt alone.
+
+    ``Pt'`` is Pt advanced by its estimated velocity over ``lead_s`` (the time until the
+    command takes effect), and T is the estimator's tangent predicted the same distance
+    ahead, so the force stays on the tangent while the point moves and the path turns.
+    The orientation target follows the measured grasp orientation (torque cancellation).
+    """
+
+    name = "auto"
+
+    def __init__(
+        self,
+        estimator: TangentEstimator,
+        target_force_n: float,
+        stiffness_n_per_m: float,
+        lead_s: float,
+        velocity_window_s: float = 0.05,
+        dt_s: float = 0.001,
+    ) -> None:
+        self.estimator = estimator
+        self.target_force_n = target_force_n
+        self.stiffness_n_per_m = stiffness_n_per_m
+        self.lead_s = lead_s
+        self.orientation = OrientationFollower(window_s=velocity_window_s, dt_s=dt_s)
+        self._points: deque[tuple[float, np.ndarray]] = deque(
+            maxlen=max(2, round(velocity_window_s / dt_s) + 1)
+        )
+
+    def _velocity(self) -> np.ndarray:
+        (t0, p0), (t1, p1) = self._points[0], self._points[-1]
+        return (p1 - p0) / (t1 - t0) if t1 > t0 else np.zeros(3)
+
+    def target(self, measurement: Measurement) -> CommandTarget:
+        """Run the estimator and the rule on one measurement."""
+        estimate = self.estimator.update(measurement.p_act)
+        self._points.append((measurement.t_s, measurement.p_act))
+        self.orientation.update(measurement.rotation_act)
+        velocity = self._velocity()
+        speed_m_per_s = max(0.0, float(velocity @ estimate.tangent))
+        ahead_m = speed_m_per_s * self.lead_s
+        tangent = self.estimator.predict(ahead_m) if ahead_m > 0.0 else estimate.tangent
+        p_ahead = measurement.p_act + ahead_m * tangent
+        return CommandTarget(
+            p_target=target_command(p_ahead, tangent, self.target_force_n, self.stiffness_n_per_m),
+            rotation_target=self.orientation.predict(measurement.rotation_act, self.lead_s),
+            tangent=tangent,
+            tangent_valid=estimate.valid,
+        )

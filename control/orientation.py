@@ -1,0 +1,40 @@
+"""Torque cancellation: the orientation command follows the grasp's measured orientation.
+
+With a rotational stiffness k, the torque on the grasp is ``tau = k log(R_cmd R_act^T)``.
+Commanding ``R_cmd = exp(w_hat * lead_s) R_act``, where ``w_hat`` is the angular velocity
+estimated from the measured history, keeps that torque near zero while the grasp turns.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+import pinocchio as pin
+
+
+class OrientationFollower:
+    """Estimates the grasp's angular velocity from measured rotations and predicts it ahead."""
+
+    def __init__(self, window_s: float = 0.05, dt_s: float = 0.001) -> None:
+        self._window_cycles = max(1, round(window_s / dt_s))
+        self._dt_s = dt_s
+        self._history: deque[np.ndarray] = deque(maxlen=self._window_cycles + 1)
+        self.angular_velocity_in_world = np.zeros(3)
+
+    def reset(self) -> None:
+        """Forget the history (e.g. at a new task)."""
+        self._history.clear()
+        self.angular_velocity_in_world = np.zeros(3)
+
+    def update(self, rotation_act: np.ndarray) -> None:
+        """Add a measured grasp rotation (3x3, world) and refresh the angular-velocity estimate."""
+        self._history.append(rotation_act)
+        if len(self._history) > 1:
+            oldest = self._history[0]
+            elapsed_s = (len(self._history) - 1) * self._dt_s
+            self.angular_velocity_in_world = pin.log3(rotation_act @ oldest.T) / elapsed_s
+
+    def predict(self, rotation_act: np.ndarray, lead_s: float) -> np.ndarray:
+        """Rotation the grasp will have ``lead_s`` seconds after ``rotation_act`` was measured."""
+        return pin.exp3(self.angular_velocity_in_world * lead_s) @ rotation_act

@@ -1,0 +1,28 @@
+"""Differential inverse kinematics as a box QP: configuration, tasks, limits, solvers."""
+
+from predforce.control.qp.configuration import Configuration
+from predforce.control.qp.controller import ArmController
+from predforce.control.qp.ik import solve_ik
+from predforce.control.qp.limits import Bounds, ConfigurationLimit, VelocityLimit, intersect_bounds
+from predforce.control.qp.problem import QPProblem
+from predforce.control.qp.solvers import SOLVER_NAMES, QPResult, QPSolver, make_solver
+from predforce.control.qp.tasks import DampingTask, FrameTask, Objective, PostureTask
+
+__all__ = [
+    "SOLVER_NAMES",
+    "ArmController",
+    "Bounds",
+    "Configuration",
+    "ConfigurationLimit",
+    "DampingTask",
+    "FrameTask",
+    "Objective",
+    "PostureTask",
+    "QPProblem",
+    "QPResult",
+    "QPSolver",
+    "VelocityLimit",
+    "intersect_bounds",
+    "make_solver",
+    "solve_ik",
+]

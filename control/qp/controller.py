@@ -1,0 +1,232 @@
+"""Differential-IK arm controller: one box QP in the joint velocities per control cycle.
+
+Every cycle ``step`` solves
+
+.. math::
+
+    \\min_v \\; \\tfrac12 \\|J v - \\xi_d\\|_W^2
+          + \\tfrac12 w_q \\|v - k_q (q_{home} - q)\\|^2 + \\tfrac12 \\lambda \\|v\\|^2
+    \\quad \\text{s.t.} \\quad \\max(g\\tfrac{q_{min} - q}{dt}, -v_{max}) \\le v
+                        \\le \\min(g\\tfrac{q_{max} - q}{dt}, v_{max})
+
+==============  ==================================================================
+symbol          meaning
+==============  ==================================================================
+J               tool Jacobian (6, nv), LOCAL_WORLD_ALIGNED, linear rows first
+xi_d            desired tool twist reaching the target in one cycle, norm-capped
+W               diag(w_p I3, w_o I3); w_o = 0 when no rotation target is given
+w_q, k_q        posture weight and gain [1/s] (redundancy resolution toward q_home)
+lambda          damping (keeps H positive definite near singularities)
+g               configuration-limit gain (fraction of the distance to a limit per cycle)
+v_max           joint speed limits [rad/s]
+==============  ==================================================================
+
+The bounds are the intersection of :class:`ConfigurationLimit` and :class:`VelocityLimit`,
+computed as ``clip(g (q_lim - q)/dt, -v_max, v_max)``: identical inside the limits, and
+always a non-empty box, so a configuration outside its limits is driven back at joint speed
+``v_max`` instead of making the QP infeasible.
+
+The solver is created once per controller; OSQP is set up on the first cycle and only
+updated (warm started) afterwards.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+from predforce.control.qp.configuration import Configuration
+from predforce.control.qp.limits import ConfigurationLimit, VelocityLimit
+from predforce.control.qp.problem import QPProblem
+from predforce.control.qp.solvers import QPResult, make_solver
+from predforce.control.qp.tasks import DampingTask, FrameTask, PostureTask
+from predforce.errors import ConfigError
+from predforce.robots.registry import Robot
+
+
+def _positive(name: str, value: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(name, value, "must be a number")
+    if not math.isfinite(value) or value <= 0.0:
+        raise ConfigError(name, value, "must be finite and > 0")
+    return float(value)
+
+
+def _array(value: object, shape: tuple[int, ...], field: str) -> np.ndarray:
+    """``value`` as a float64 array of ``shape`` (no copy when it already is one).
+
+    Finiteness is checked later, once, on the assembled problem (see ``build_problem``).
+    """
+    if not (isinstance(value, np.ndarray) and value.dtype == np.float64 and value.shape == shape):
+        try:
+            value = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(field, value, f"must be a numeric array of shape {shape}") from exc
+        if value.shape != shape:
+            raise ConfigError(field, value, f"must have shape {shape}, got {value.shape}")
+    return value
+
+
+class ArmController:
+    """Joint-velocity controller that drives the tool toward a target pose.
+
+    Args:
+        robot: the arm (its ``data`` is used as the kinematics workspace).
+        solver: QP back-end name, one of ``SOLVER_NAMES`` ("osqp", "daqp", "quadprog").
+        position_weight: ``w_p`` of the frame task.
+        orientation_weight: ``w_o`` of the frame task.
+        posture_weight: ``w_q`` of the posture task.
+        posture_gain_per_s: ``k_q`` of the posture task [1/s].
+        damping: ``lambda``, > 0.
+        configuration_limit_gain: ``g`` in (0, 1].
+        max_tool_speed_m_per_s: cap of the desired tool linear speed [m/s].
+        max_tool_rate_rad_per_s: cap of the desired tool angular speed [rad/s].
+        solver_options: passed to :func:`make_solver` (OSQP tolerances, ...).
+
+    Raises:
+        ConfigError: for any invalid parameter.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        solver: str = "osqp",
+        position_weight: float = 1.0,
+        orientation_weight: float = 0.1,
+        posture_weight: float = 1e-3,
+        posture_gain_per_s: float = 1.0,
+        damping: float = 1e-6,
+        configuration_limit_gain: float = 0.5,
+        max_tool_speed_m_per_s: float = 1.0,
+        max_tool_rate_rad_per_s: float = 2.0,
+        solver_options: dict | None = None,
+    ) -> None:
+        if not isinstance(robot, Robot):
+            raise ConfigError("robot", robot, "must be a predforce.robots.registry.Robot")
+        if robot.nq != robot.nv:
+            raise ConfigError("robot", robot.name, "only models with nq == nv are supported")
+        self.robot = robot
+        self.configuration = Configuration(robot)
+        self.frame_task = FrameTask(position_weight, orientation_weight)
+        self.posture_task = PostureTask(posture_weight, posture_gain_per_s)
+        self.damping_task = DampingTask(_positive("damping", damping))
+        self.configuration_limit = ConfigurationLimit(configuration_limit_gain)
+        self.velocity_limit = VelocityLimit(robot.v_max)
+        self.max_tool_speed_m_per_s = _positive("max_tool_speed_m_per_s", max_tool_speed_m_per_s)
+        self.max_tool_rate_rad_per_s = _positive("max_tool_rate_rad_per_s", max_tool_rate_rad_per_s)
+        self.solver_name = solver
+        self.solver = make_solver(solver, robot.nv, **(solver_options or {}))
+        self.q_home = np.array(robot.q_home, dtype=np.float64)
+        # Precomputed pieces of the hot path.
+        n = robot.nv
+        self._n = n
+        self._regularisation = self.posture_task.weight + self.damping_task.weight
+        self._posture_scale = self.posture_task.weight * self.posture_task.gain
+        self._regularisation_eye = np.eye(n) * self._regularisation
+        self._sqrt_w = self.frame_task._sqrt_w[:, None].copy()
+        self._sqrt_w_position_only = self.frame_task._sqrt_w_position_only[:, None].copy()
+        self._q_min = robot.q_min.copy()
+        self._q_max = robot.q_max.copy()
+        self._v_max = self.velocity_limit.v_max
+        self._v_min = -self._v_max
+        self._twist = np.zeros(6)
+
+    def build_problem(
+        self,
+        q: np.ndarray,
+        p_target_world: np.ndarray,
+        rotation_target_world: np.ndarray | None,
+        dt_s: float,
+    ) -> QPProblem:
+        """Update the kinematics at ``q`` and assemble this cycle's QP (see module docstring).
+
+        Args:
+            q: current configuration (nq,) [rad].
+            p_target_world: target tool position (3,) [m].
+            rotation_target_world: target tool orientation (3, 3), or None to leave the
+                orientation free (``w_o = 0`` this cycle).
+            dt_s: cycle time [s], > 0.
+
+        Raises:
+            ConfigError: bad shapes, non-finite values or ``dt_s <= 0``.
+        """
+        q = _array(q, (self.robot.nq,), "q")
+        p_target_world = _array(p_target_world, (3,), "p_target_world")
+        if rotation_target_world is not None:
+            rotation_target_world = _array(rotation_target_world, (3, 3), "rotation_target_world")
+        if isinstance(dt_s, bool) or not isinstance(dt_s, (int, float)):
+            raise ConfigError("dt_s", dt_s, "must be a number")
+        if not (math.isfinite(dt_s) and dt_s > 0.0):
+            raise ConfigError("dt_s", dt_s, "must be finite and > 0")
+        config = self.configuration
+        config._update_unchecked(q)
+        inv_dt = 1.0 / dt_s
+        twist = self._twist
+        linear = (p_target_world - config.tool_position) * inv_dt
+        speed = math.sqrt(linear @ linear)
+        if speed > self.max_tool_speed_m_per_s:
+            linear *= self.max_tool_speed_m_per_s / speed
+        twist[:3] = linear
+        if rotation_target_world is not None:
+            angular = pin.log3(rotation_target_world @ config.tool_rotation.T) * inv_dt
+            rate = math.sqrt(angular @ angular)
+            if rate > self.max_tool_rate_rad_per_s:
+                angular *= self.max_tool_rate_rad_per_s / rate
+            twist[3:] = angular
+            sqrt_w = self._sqrt_w
+        else:
+            twist[3:] = 0.0
+            sqrt_w = self._sqrt_w_position_only
+        Jw = config.tool_jacobian * sqrt_w
+        JwT = Jw.T
+        H = JwT @ Jw
+        H += self._regularisation_eye
+        c = (q - self.q_home) * self._posture_scale
+        c -= JwT @ (twist * sqrt_w[:, 0])
+        # One finiteness check of c covers every input: a NaN or inf anywhere in q, the
+        # target or the rotation propagates into the Jacobian or the twist, hence into c
+        # (0 * NaN is NaN, so zero weights do not hide it). H comes from J alone.
+        if not math.isfinite(c @ c):
+            self._raise_non_finite(q, p_target_world, rotation_target_world)
+        scale = self.configuration_limit.gain * inv_dt
+        lower = np.maximum((self._q_min - q) * scale, self._v_min)
+        np.minimum(lower, self._v_max, out=lower)
+        upper = np.minimum((self._q_max - q) * scale, self._v_max)
+        np.maximum(upper, self._v_min, out=upper)
+        return QPProblem(H, c, lower, upper)
+
+    def step(
+        self,
+        q: np.ndarray,
+        p_target_world: np.ndarray,
+        rotation_target_world: np.ndarray | None = None,
+        dt_s: float = 1e-3,
+    ) -> QPResult:
+        """Joint velocity that moves the tool toward the target over one cycle.
+
+        Args: see :meth:`build_problem`.
+
+        Returns:
+            ``QPResult(v (nv,) [rad/s], status, success, problem)``; ``v`` is zero when the
+            solve failed. Integrate with :meth:`integrate`.
+        """
+        problem = self.build_problem(q, p_target_world, rotation_target_world, dt_s)
+        return self.solver.solve_finite(problem)
+
+    @staticmethod
+    def _raise_non_finite(
+        q: np.ndarray, p_target_world: np.ndarray, rotation_target_world: np.ndarray | None
+    ) -> None:
+        for field, value in (
+            ("q", q),
+            ("p_target_world", p_target_world),
+            ("rotation_target_world", rotation_target_world),
+        ):
+            if value is not None and not np.all(np.isfinite(value)):
+                raise ConfigError(field, value, "must be finite")
+        raise ConfigError("q", q, "gives a non-finite Jacobian or error (values too large)")
+
+    def integrate(self, q: np.ndarray, v: np.ndarray, dt_s: float) -> np.ndarray:
+        """``q_next = pin.integrate(model, q, v dt)`` (nq,) [rad]."""
+        return pin.integrate(self.robot.model, np.asarray(q, np.float64), np.asarray(v) * dt_s)

@@ -1,0 +1,65 @@
+"""Joint limits of the velocity QP, as box bounds ``lower <= v <= upper``."""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from predforce.errors import ConfigError
+
+
+class Bounds(NamedTuple):
+    """Box bounds on the joint velocity ``lower <= v <= upper`` (nv,) [rad/s]."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+class ConfigurationLimit:
+    """Joint position limits enforced through one cycle of integration.
+
+    With ``q_next = q + v dt`` and gain ``g`` in (0, 1], the bounds
+
+    .. math::  g \\frac{q_{min} - q}{dt} \\le v \\le g \\frac{q_{max} - q}{dt}
+
+    let each joint cover at most the fraction ``g`` of its remaining distance to a limit in
+    one cycle, so a configuration inside the limits never leaves them.
+
+    Args:
+        gain: fraction ``g`` of the distance to the limit allowed per cycle, in (0, 1].
+    """
+
+    def __init__(self, gain: float = 0.5) -> None:
+        if not (isinstance(gain, (int, float)) and math.isfinite(gain) and 0.0 < gain <= 1.0):
+            raise ConfigError("configuration_limit_gain", gain, "must be in (0, 1]")
+        self.gain = float(gain)
+
+    def bounds(self, q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, dt_s: float) -> Bounds:
+        """Velocity bounds at ``q`` for a cycle of ``dt_s`` [s]."""
+        scale = self.gain / dt_s
+        return Bounds((q_min - q) * scale, (q_max - q) * scale)
+
+
+class VelocityLimit:
+    """Joint speed limits ``-v_max <= v <= v_max``.
+
+    Args:
+        v_max: joint speed limits (nv,) [rad/s], positive.
+    """
+
+    def __init__(self, v_max: np.ndarray) -> None:
+        arr = np.array(v_max, dtype=np.float64)
+        if arr.ndim != 1 or not np.all(np.isfinite(arr)) or not np.all(arr > 0.0):
+            raise ConfigError("v_max", v_max, "must be a vector of positive finite speeds")
+        self.v_max = arr
+        self._lower = -arr
+
+    def bounds(self) -> Bounds:
+        """The constant bounds ``(-v_max, v_max)`` (the limit's own arrays: do not modify)."""
+        return Bounds(self._lower, self.v_max)
+
+
+def intersect_bounds(first: Bounds, second: Bounds) -> Bounds:
+    """Intersection of two boxes: ``max`` of the lowers, ``min`` of the uppers."""
+    return Bounds(np.maximum(first.lower, second.lower), np.minimum(first.upper, second.upper))

@@ -1,0 +1,263 @@
+"""QP back-ends for the box QP of :mod:`predforce.control.qp.problem`, chosen by name.
+
+Every solver has the same contract: ``solve(problem) -> QPResult``. It never raises on a bad
+problem: an empty box (``lower > upper`` somewhere), non-finite data or a solver failure give
+``success=False`` and ``v = 0``. After a successful solve ``v`` is clipped into
+``[lower, upper]`` (removes the solver's tolerance-level violations).
+
+- ``"osqp"`` (default): OSQP >= 1.0 through its own API. The problem is set up once (P = the
+  full upper triangle of H as a fixed sparse pattern, A = identity) and every cycle only
+  ``(Px, q, l, u)`` are updated and solved with warm start. Tolerances of 1e-10 make ``v``
+  agree with the exact active-set solvers to about 2e-7 even on random jumps of the target.
+  Polishing is off by default: OSQP 1.1.3 prints "Polishing not needed" to stdout on every
+  solve where no bound is active (most control cycles), regardless of ``verbose``.
+- ``"daqp"``: DAQP, exact dual active-set (bounds passed as simple bounds).
+- ``"quadprog"``: Goldfarb-Idnani dual active set, bounds as ``[I; -I] v >= [lower; -upper]``.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from typing import Any, NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+from predforce.control.qp.problem import QPProblem
+from predforce.errors import ConfigError
+
+SOLVER_NAMES: tuple[str, ...] = ("osqp", "daqp", "quadprog")
+
+_OSQP_INFTY = 1e30
+
+
+class QPResult(NamedTuple):
+    """Outcome of one QP solve.
+
+    Attributes:
+        v: joint velocity (n,) [rad/s]; zeros when ``success`` is False.
+        status: solver status text (``"solved"``, ``"infeasible"``, ``"invalid"``, ...).
+        success: whether ``v`` is the optimum of ``problem``.
+        problem: the problem that was solved (for inspection and logging).
+    """
+
+    v: np.ndarray
+    status: str
+    success: bool
+    problem: QPProblem
+
+
+class QPSolver(ABC):
+    """A QP back-end for box QPs of fixed size ``n``."""
+
+    name: str = ""
+
+    def __init__(self, n: int) -> None:
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n <= 0:
+            raise ConfigError("nv", n, "must be a positive integer")
+        self.n = int(n)
+
+    def solve(self, problem: QPProblem) -> QPResult:
+        """Solve ``problem``; never raises for a bad problem (see module docstring)."""
+        if problem.c.shape != (self.n,) or problem.H.shape != (self.n, self.n):
+            return self._failure(problem, "invalid: wrong size")
+        if not problem.is_finite():
+            return self._failure(problem, "invalid: non-finite data")
+        return self.solve_finite(problem)
+
+    def solve_finite(self, problem: QPProblem) -> QPResult:
+        """``solve`` for a problem of the right size whose H and c are known to be finite.
+
+        Skips the size and finiteness checks (the controller has done them); the box is
+        still checked and a failed solve still gives ``success=False`` and ``v = 0``.
+        """
+        lower = problem.lower
+        upper = problem.upper
+        if not (lower <= upper).all():
+            return self._failure(problem, "infeasible")
+        try:
+            v, status, success = self._solve(problem)
+        except Exception as exc:  # back-end errors become a failed result, by contract
+            return self._failure(problem, f"error: {type(exc).__name__}: {exc}")
+        if not success or v is None or not math.isfinite(v.sum()):
+            return self._failure(problem, status)
+        np.maximum(v, lower, out=v)
+        np.minimum(v, upper, out=v)
+        return QPResult(v, status, True, problem)
+
+    def _failure(self, problem: QPProblem, status: str) -> QPResult:
+        return QPResult(np.zeros(self.n), status, False, problem)
+
+    @abstractmethod
+    def _solve(self, problem: QPProblem) -> tuple[np.ndarray | None, str, bool]:
+        """Back-end call on a valid, feasible problem -> (v, status, success)."""
+
+
+class OsqpSolver(QPSolver):
+    """OSQP, set up once and updated every cycle (warm start, polishing).
+
+    Args:
+        n: number of variables.
+        eps_abs: absolute tolerance.
+        eps_rel: relative tolerance.
+        max_iter: iteration cap per solve.
+        polishing: refine the ADMM solution on the detected active set (prints, see above).
+    """
+
+    name = "osqp"
+
+    def __init__(
+        self,
+        n: int,
+        eps_abs: float = 1e-10,
+        eps_rel: float = 1e-10,
+        max_iter: int = 4000,
+        polishing: bool = False,
+    ) -> None:
+        super().__init__(n)
+        import osqp
+
+        self._osqp_module = osqp
+        self._solved_value = osqp.SolverStatus.OSQP_SOLVED
+        rows, cols = np.triu_indices(self.n)
+        # CSC order of the full upper triangle: column by column, rows 0..j.
+        order = np.lexsort((rows, cols))
+        self._triu_rows = rows[order]
+        self._triu_cols = cols[order]
+        self._triu_flat = self._triu_rows * self.n + self._triu_cols
+        indptr = np.concatenate(([0], np.cumsum(np.arange(1, self.n + 1))))
+        pattern = sp.csc_matrix(
+            (np.ones(self._triu_rows.size), self._triu_rows, indptr), shape=(self.n, self.n)
+        )
+        self._settings: dict[str, Any] = {
+            "eps_abs": eps_abs,
+            "eps_rel": eps_rel,
+            "max_iter": max_iter,
+            "warm_starting": True,
+            "polishing": polishing,
+            "verbose": False,
+        }
+        self._pattern = pattern
+        self._identity = sp.identity(self.n, format="csc")
+        self._prob: Any = None
+        self._fast: Any = None
+
+    def _setup(self, Px: np.ndarray, problem: QPProblem, lower: np.ndarray, upper: np.ndarray):
+        P = self._pattern.copy()
+        P.data = Px.copy()
+        prob = self._osqp_module.OSQP()
+        prob.setup(P=P, q=problem.c, A=self._identity, l=lower, u=upper, **self._settings)
+        self._prob = prob
+        # The public ``update`` and ``solve`` add ~10 us of Python bookkeeping per cycle
+        # (derivative cache, a namespace of every info field); use the compiled solver
+        # object directly when this OSQP build exposes it.
+        fast = getattr(prob, "_solver", None)
+        needed = ("update_data_vec", "update_data_mat", "solve", "info", "solution")
+        self._fast = fast if fast is not None and all(hasattr(fast, a) for a in needed) else None
+
+    def _solve(self, problem: QPProblem) -> tuple[np.ndarray | None, str, bool]:
+        Px = problem.H.take(self._triu_flat)
+        lower = np.maximum(problem.lower, -_OSQP_INFTY)
+        upper = np.minimum(problem.upper, _OSQP_INFTY)
+        if self._prob is None:
+            self._setup(Px, problem, lower, upper)
+        elif self._fast is not None:
+            self._fast.update_data_vec(q=problem.c, l=lower, u=upper)
+            self._fast.update_data_mat(P_x=Px, P_i=None, A_x=None, A_i=None)
+        else:
+            self._prob.update(Px=Px, q=problem.c, l=lower, u=upper)
+        if self._fast is not None:
+            self._fast.solve()
+            info = self._fast.info
+            solved = info.status_val == self._solved_value
+            status = "solved" if solved else str(info.status)
+            v = self._fast.solution.x
+            if not (isinstance(v, np.ndarray) and v.dtype == np.float64):
+                v = np.array(v, dtype=np.float64)
+        else:
+            result = self._prob.solve(raise_error=False)
+            status = str(result.info.status)
+            solved = result.info.status_val == self._osqp_module.SolverStatus.OSQP_SOLVED
+            v = np.array(result.x, dtype=np.float64)
+        return v, status, bool(solved)
+
+
+class DaqpSolver(QPSolver):
+    """DAQP dual active-set solver (exact); bounds are passed as simple bounds."""
+
+    name = "daqp"
+
+    def __init__(self, n: int) -> None:
+        super().__init__(n)
+        import daqp
+
+        self._daqp = daqp
+        self._A = np.zeros((0, self.n))
+        self._sense = np.zeros(self.n, dtype=np.int32)
+
+    def _solve(self, problem: QPProblem) -> tuple[np.ndarray | None, str, bool]:
+        upper = np.minimum(problem.upper, 1e30)
+        lower = np.maximum(problem.lower, -1e30)
+        self._sense[:] = 0
+        x, _fval, exitflag, _info = self._daqp.solve(
+            problem.H, problem.c, self._A, upper, lower, self._sense
+        )
+        success = exitflag >= 1
+        status = "solved" if success else f"daqp exitflag {exitflag}"
+        return np.array(x, dtype=np.float64), status, bool(success)
+
+
+class QuadprogSolver(QPSolver):
+    """quadprog (Goldfarb-Idnani); bounds as ``[I; -I] v >= [lower; -upper]``."""
+
+    name = "quadprog"
+
+    def __init__(self, n: int) -> None:
+        super().__init__(n)
+        import quadprog
+
+        self._quadprog = quadprog
+        eye = np.eye(self.n)
+        self._C = np.hstack((eye, -eye))
+
+    def _solve(self, problem: QPProblem) -> tuple[np.ndarray | None, str, bool]:
+        finite_lower = np.isfinite(problem.lower)
+        finite_upper = np.isfinite(problem.upper)
+        mask = np.concatenate((finite_lower, finite_upper))
+        b = np.concatenate((problem.lower, -problem.upper))[mask]
+        try:
+            if not mask.any():
+                x = self._quadprog.solve_qp(problem.H, -problem.c)[0]
+            else:
+                C = self._C if mask.all() else self._C[:, mask]
+                x = self._quadprog.solve_qp(problem.H, -problem.c, C, b, 0)[0]
+        except ValueError as exc:  # quadprog signals infeasible / not PD this way
+            return None, f"quadprog: {exc}", False
+        return np.array(x, dtype=np.float64), "solved", True
+
+
+_SOLVERS: dict[str, type[QPSolver]] = {
+    "osqp": OsqpSolver,
+    "daqp": DaqpSolver,
+    "quadprog": QuadprogSolver,
+}
+
+
+def make_solver(name: str, nv: int, **options: Any) -> QPSolver:
+    """Create a QP solver by name.
+
+    Args:
+        name: one of :data:`SOLVER_NAMES`.
+        nv: number of variables (joint velocities).
+        **options: back-end options (OSQP: ``eps_abs``, ``eps_rel``, ``max_iter``,
+            ``polishing``).
+
+    Raises:
+        ConfigError: unknown name or bad option.
+    """
+    if not isinstance(name, str) or name not in _SOLVERS:
+        raise ConfigError("solver", name, f"valid: {', '.join(SOLVER_NAMES)}")
+    try:
+        return _SOLVERS[name](nv, **options)
+    except TypeError as exc:
+        raise ConfigError("solver_options", options, str(exc)) from exc

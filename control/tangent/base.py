@@ -1,0 +1,372 @@
+"""Base class of the tangent estimators: sampled history of ``Pt``, gating, prediction.
+
+Every control cycle the measured point of action ``Pt`` is passed to :meth:`update`. The
+history is not the raw stream. Raw points are averaged in blocks of ``M``; a block mean
+``b`` that is at least the sampling spacing ``h`` away from the last stored sample
+``x_{k-1}`` closes an interval, and the mean of all raw points of the interval is stored as
+the new *sample*:
+
+    h = max(sample_spacing_m, 2 noise_m),    M = max(1, ceil((6 noise_m / h)^2)),
+    x_k = (1 / m) * sum_{j=1..m} Pt_j         (the m raw points since x_{k-1}),
+    stored when |b - x_{k-1}| >= h,           weight w_k = m,
+    s_k = s_{k-1} + |x_k - x_{k-1}|           (arc length along the samples).
+
+The block mean has noise ``noise_m / sqrt(M) <= h / 6``, so noise alone practically never
+passes the test: a point at rest does not wander and costs one addition per cycle and a
+distance test per block. While moving steadily, the interval travel L settles to
+``2 h / 3`` (each test compares the newest block, at the interval's end, with the previous
+interval's centre: ``L_k / 2 + L_{k+1} = h``); samples are low-noise means of ``m`` points.
+Fits are recomputed only when a sample is added. Samples live in a bounded buffer (capacity
+about twice the samples a window needs; when full, its newer half is moved to the front).
+
+A fitted candidate tangent ``T_new`` is accepted only if it does not turn by more than
+``max_turn_rad`` from the last accepted estimated tangent ``T_old`` (``T_new . T_old >=
+cos(max_turn_rad)``); a turn beyond that (a flip caused by noise) is rejected, unless it is
+confirmed by ``flip_confirm_samples`` consecutive candidates (the travel really reversed).
+A rejected or missing candidate keeps the last valid tangent and reports ``valid=False``.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+from predforce.control.tangent.estimate import TangentEstimate
+from predforce.errors import ConfigError
+
+DEFAULT_SAMPLE_SPACING_M = 5e-4
+NOISE_SPACING_FACTOR = 2.0
+"""Sampling spacing per unit of measurement noise: h >= 2 sigma."""
+NOISE_TRAVEL_FACTOR = 4.0
+"""Minimum chord per unit of measurement noise before a fit is trusted: chord >= 4 sigma."""
+BLOCK_NOISE_FACTOR = 6.0
+"""Raw points are averaged in blocks of M, sigma / sqrt(M) <= h / 6, so that noise alone
+does not pass the spacing test (M = 9 when h = 2 sigma)."""
+
+_F64 = np.dtype(np.float64)
+_SHAPE3 = (3,)
+_ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False
+
+
+class Fit(NamedTuple):
+    """A candidate produced by a subclass from the history.
+
+    Attributes:
+        tangent: unit tangent (3,), direction of travel.
+        residual_m: RMS fit residual [m].
+        curvature_per_m: curvature [1/m], 0 for a line.
+        toward_center: unit vector (3,) from the point toward the centre of curvature
+            (zero for a line); used by :meth:`TangentEstimator.predict`.
+    """
+
+    tangent: np.ndarray
+    residual_m: float = 0.0
+    curvature_per_m: float = 0.0
+    toward_center: np.ndarray = _ZERO3
+
+
+REJECTED = Fit(_ZERO3, -1.0)
+"""Returned by :meth:`TangentEstimator._fit` when the history does not support a tangent."""
+
+
+def check_positive(field: str, value: float, *, allow_zero: bool = False) -> float:
+    """Return ``value`` as a float, or raise ConfigError if it is not finite and > 0 (>= 0)."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(field, value, "must be a number") from None
+    if not math.isfinite(number) or number < 0.0 or (number == 0.0 and not allow_zero):
+        raise ConfigError(field, value, "must be finite and >= 0" if allow_zero else "must be > 0")
+    return number
+
+
+def as_vector3(field: str, value: ArrayLike) -> np.ndarray:
+    """Return ``value`` as a finite float64 array of shape (3,), or raise ConfigError."""
+    try:
+        array = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ConfigError(field, value, "must be a 3-vector of numbers") from None
+    if array.shape != _SHAPE3:
+        raise ConfigError(field, value, f"must have shape (3,), got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ConfigError(field, value, "must be finite")
+    return array
+
+
+def _unit_or_none(field: str, value: ArrayLike | None) -> np.ndarray | None:
+    if value is None:
+        return None
+    vector = as_vector3(field, value)
+    norm = float(np.linalg.norm(vector))
+    if norm < 1e-12:
+        raise ConfigError(field, value, "must not be the zero vector")
+    unit = vector / norm
+    unit.flags.writeable = False
+    return unit
+
+
+class TangentEstimator(ABC):
+    """Estimate the unit tangent of an unknown path from the history of measured points.
+
+    Subclasses implement :meth:`_fit`, called only when a new history sample is stored.
+
+    Args:
+        initial_tangent: tangent (3,) reported (with ``valid=False``) until the first
+            estimate; normalised. None: the zero vector.
+        sample_spacing_m: minimum arc length ``h`` between history samples [m].
+        noise_m: standard deviation of the measurement noise per axis [m]; raises the
+            spacing to ``3 * noise_m`` and requires a chord of ``4 * noise_m`` before a fit
+            is trusted. 0 for exact measurements.
+        max_turn_rad: largest accepted turn between consecutive accepted tangents [rad].
+        flip_confirm_samples: consecutive candidates beyond ``max_turn_rad`` needed to accept
+            a reversal of travel.
+        history_m: arc length of history the subclass needs [m] (sizes the buffer).
+
+    Raises:
+        ConfigError: on a non-finite, non-positive or wrongly shaped parameter.
+    """
+
+    def __init__(
+        self,
+        initial_tangent: ArrayLike | None = None,
+        *,
+        sample_spacing_m: float = DEFAULT_SAMPLE_SPACING_M,
+        noise_m: float = 0.0,
+        max_turn_rad: float = math.pi / 2.0,
+        flip_confirm_samples: int = 3,
+        history_m: float = 0.0,
+    ) -> None:
+        spacing = check_positive("sample_spacing_m", sample_spacing_m)
+        self.noise_m = check_positive("noise_m", noise_m, allow_zero=True)
+        turn = check_positive("max_turn_rad", max_turn_rad)
+        if turn > math.pi:
+            raise ConfigError("max_turn_rad", max_turn_rad, "must be <= pi")
+        if (
+            isinstance(flip_confirm_samples, bool)
+            or not isinstance(flip_confirm_samples, (int, np.integer))
+            or flip_confirm_samples < 1
+        ):
+            raise ConfigError("flip_confirm_samples", flip_confirm_samples, "must be an int >= 1")
+        history = check_positive("history_m", history_m, allow_zero=True)
+        self.sample_spacing_m = max(spacing, NOISE_SPACING_FACTOR * self.noise_m)
+        self.max_turn_rad = turn
+        self.flip_confirm_samples = int(flip_confirm_samples)
+        self._cos_max_turn = math.cos(turn)
+        self._spacing2 = self.sample_spacing_m**2
+        self.block_size = max(
+            1, math.ceil((BLOCK_NOISE_FACTOR * self.noise_m / self.sample_spacing_m) ** 2)
+        )
+        capacity = max(16, 2 * (math.ceil(history / self.sample_spacing_m) + 4))
+        self._points = np.empty((capacity, 3))
+        self._arc = np.empty(capacity)
+        self._weights = np.empty(capacity)
+        self._initial = _unit_or_none("initial_tangent", initial_tangent)
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self, initial_tangent: ArrayLike | None = None) -> None:
+        """Clear the history. ``initial_tangent`` None keeps the constructor's one.
+
+        Raises:
+            ConfigError: if ``initial_tangent`` is not a finite non-zero 3-vector.
+        """
+        if initial_tangent is not None:
+            self._initial = _unit_or_none("initial_tangent", initial_tangent)
+        self._n = 0
+        self._sum = [0.0, 0.0, 0.0, 0]
+        self._block = [0.0, 0.0, 0.0, 0]
+        self._last = (0.0, 0.0, 0.0)
+        self._current = (0.0, 0.0, 0.0)
+        self._estimated = False
+        self._flips = 0
+        tangent = _ZERO3 if self._initial is None else self._initial
+        self._toward_center = _ZERO3
+        self._estimate = TangentEstimate(tangent, False, 0.0, 0.0)
+        self._on_reset()
+
+    def _on_reset(self) -> None:  # noqa: B027 (optional hook)
+        """Hook for subclasses with extra state."""
+
+    @property
+    def estimate(self) -> TangentEstimate:
+        """The estimate returned by the last :meth:`update` (or the initial one)."""
+        return self._estimate
+
+    @property
+    def sample_count(self) -> int:
+        """Number of history samples currently held (bounded by the buffer capacity)."""
+        return self._n
+
+    # ----------------------------------------------------------------- update
+    def update(self, p_act: ArrayLike) -> TangentEstimate:
+        """Feed the measured point of action ``Pt`` (3,) [m]; return the current estimate.
+
+        Costs about a microsecond unless the running mean reaches ``h`` from the last
+        sample (then a sample is stored and the subclass fit runs).
+
+        Raises:
+            ConfigError: if ``p_act`` is not a finite 3-vector.
+        """
+        if type(p_act) is np.ndarray and p_act.shape == _SHAPE3 and p_act.dtype is _F64:
+            x, y, z = p_act.tolist()
+        else:
+            x, y, z = as_vector3("p_act", p_act).tolist()
+        if not math.isfinite(x + y + z):
+            raise ConfigError("p_act", p_act, "must be finite")
+        block = self._block
+        block[0] += x
+        block[1] += y
+        block[2] += z
+        block[3] += 1
+        if block[3] < self.block_size:
+            return self._estimate
+        acc = self._sum
+        bx, by, bz, m = block
+        acc[0] += bx
+        acc[1] += by
+        acc[2] += bz
+        acc[3] += m
+        self._block = [0.0, 0.0, 0.0, 0]
+        if self._n:
+            inv = 1.0 / m
+            lx, ly, lz = self._last
+            dx = bx * inv - lx
+            dy = by * inv - ly
+            dz = bz * inv - lz
+            if dx * dx + dy * dy + dz * dz < self._spacing2:
+                return self._estimate
+        self._current = (x, y, z)
+        return self._add_sample()
+
+    def _add_sample(self) -> TangentEstimate:
+        acc = self._sum
+        m = acc[3]
+        mean = (acc[0] / m, acc[1] / m, acc[2] / m)
+        self._sum = [0.0, 0.0, 0.0, 0]
+        n = self._n
+        if n == 0:
+            arc = 0.0
+        else:
+            lx, ly, lz = self._last
+            arc = self._arc[n - 1] + math.sqrt(
+                (mean[0] - lx) ** 2 + (mean[1] - ly) ** 2 + (mean[2] - lz) ** 2
+            )
+        if n == self._points.shape[0]:
+            keep = n // 2
+            self._points[:keep] = self._points[n - keep : n]
+            self._arc[:keep] = self._arc[n - keep : n]
+            self._weights[:keep] = self._weights[n - keep : n]
+            n = keep
+        self._points[n] = mean
+        self._arc[n] = arc
+        self._weights[n] = m
+        self._n = n + 1
+        self._last = mean
+        fit = self._fit(self._points[: n + 1], self._arc[: n + 1], self._weights[: n + 1])
+        return self._accept(fit)
+
+    def _accept(self, fit: Fit | None) -> TangentEstimate:
+        previous = self._estimate
+        if fit is None:
+            return previous
+        if fit is REJECTED:
+            if previous.valid:
+                self._estimate = TangentEstimate(
+                    previous.tangent, False, previous.residual_m, previous.curvature_per_m
+                )
+            return self._estimate
+        tangent = fit.tangent
+        if self._estimated and float(tangent @ previous.tangent) < self._cos_max_turn:
+            self._flips += 1
+            if self._flips < self.flip_confirm_samples:
+                return self._accept(REJECTED)
+        self._flips = 0
+        tangent.flags.writeable = False
+        self._estimated = True
+        self._toward_center = fit.toward_center
+        self._estimate = TangentEstimate(
+            tangent, True, float(fit.residual_m), float(fit.curvature_per_m)
+        )
+        return self._estimate
+
+    @abstractmethod
+    def _fit(self, points: np.ndarray, arc_m: np.ndarray, weights: np.ndarray) -> Fit | None:
+        """Fit the history after a sample was added.
+
+        Args:
+            points: (n, 3) history samples, oldest first, newest last (views: do not keep).
+            arc_m: (n,) cumulative arc length of the samples [m].
+            weights: (n,) number of raw points averaged in each sample (the inverse of its
+                noise variance, up to sigma^2).
+
+        Returns:
+            A candidate; None when there is nothing new (the estimate is kept as it is,
+            valid or not); :data:`REJECTED` when the history does not support a tangent
+            (not enough motion, too noisy): the last tangent is kept with ``valid=False``.
+        """
+
+    # ---------------------------------------------------------------- predict
+    def predict(self, ahead_m: float) -> np.ndarray:
+        """Unit tangent predicted ``ahead_m`` further along the path.
+
+        Rotates the tangent toward the centre of curvature ``b`` by ``phi = kappa * ahead_m``:
+        ``T(ahead) = cos(phi) T + sin(phi) b``; for a line (kappa = 0) this is ``T``.
+
+        Raises:
+            ConfigError: if ``ahead_m`` is not finite.
+        """
+        try:
+            ahead = float(ahead_m)
+        except (TypeError, ValueError):
+            raise ConfigError("ahead_m", ahead_m, "must be a number") from None
+        if not math.isfinite(ahead):
+            raise ConfigError("ahead_m", ahead_m, "must be finite")
+        estimate = self._estimate
+        phi = estimate.curvature_per_m * ahead
+        if phi == 0.0 or not self._estimated:
+            return estimate.tangent.copy()
+        rotated = math.cos(phi) * estimate.tangent + math.sin(phi) * self._toward_center
+        return rotated / np.linalg.norm(rotated)
+
+
+def window_start(arc_m: np.ndarray, window_m: float) -> int:
+    """Index of the oldest sample within ``window_m`` of arc length of the newest one."""
+    return int(np.searchsorted(arc_m, arc_m[-1] - window_m, side="left"))
+
+
+def line_fit(points: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Weighted least-squares line through ``points`` (n, 3).
+
+    The centroid ``c = sum w_i x_i / sum w_i`` and the eigenvectors of the scatter matrix
+    ``S = sum w_i (x_i - c)(x_i - c)^T``; the principal direction (largest eigenvalue)
+    minimises the weighted sum of squared perpendicular distances.
+
+    Returns:
+        (centroid (3,), eigenvalues of S (3,) ascending, eigenvectors (3, 3) as columns).
+    """
+    centroid = weights @ points / weights.sum()
+    centered = points - centroid
+    eigenvalues, eigenvectors = np.linalg.eigh((centered.T * weights) @ centered)
+    return centroid, eigenvalues, eigenvectors
+
+
+def travel_chord(
+    points: np.ndarray, arc_m: np.ndarray, min_travel_m: float, min_straightness: float
+) -> np.ndarray | None:
+    """Chord ``x_new - x_old`` of the window, or None if the motion does not support a fit.
+
+    The window must span a chord ``|x_new - x_old| >= min_travel_m`` and be straight enough,
+    ``|x_new - x_old| >= min_straightness * (s_new - s_old)``: a cloud of noisy samples
+    around a point that does not move has a short chord and a long sample arc length.
+    """
+    if points.shape[0] < 2:
+        return None
+    chord = points[-1] - points[0]
+    length = float(np.sqrt(chord @ chord))
+    if length < min_travel_m or length < min_straightness * float(arc_m[-1] - arc_m[0]):
+        return None
+    return chord

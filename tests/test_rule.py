@@ -1,0 +1,84 @@
+"""The predictive-force rule: decomposition identities, the target and the rate limit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from predforce.control.rule import RateLimit, decompose, step_toward, target_command
+from predforce.errors import ConfigError
+
+finite = st.floats(-10.0, 10.0, allow_nan=False)
+vectors = arrays(np.float64, 3, elements=finite)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+@settings(max_examples=200, deadline=None)
+@given(d=vectors, raw_tangent=vectors.filter(lambda v: np.linalg.norm(v) > 1e-3))
+def test_decomposition_identities(d: np.ndarray, raw_tangent: np.ndarray) -> None:
+    tangent = _unit(raw_tangent)
+    split = decompose(d, tangent)
+    np.testing.assert_allclose(split.d_tan + split.d_cross, d, atol=1e-12)
+    assert abs(split.d_cross @ tangent) <= 1e-9 * (1 + np.linalg.norm(d))
+    assert np.linalg.norm(np.cross(split.d_tan, tangent)) <= 1e-9 * (1 + np.linalg.norm(d))
+    np.testing.assert_allclose(
+        np.linalg.norm(split.d_tan) ** 2 + np.linalg.norm(split.d_cross) ** 2,
+        np.linalg.norm(d) ** 2,
+        rtol=1e-9,
+        atol=1e-12,
+    )
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    p_act=vectors,
+    raw_tangent=vectors.filter(lambda v: np.linalg.norm(v) > 1e-3),
+    force=st.floats(0.1, 100.0),
+    stiffness=st.floats(10.0, 1e5),
+)
+def test_target_gives_the_wanted_force_along_and_none_across(
+    p_act: np.ndarray, raw_tangent: np.ndarray, force: float, stiffness: float
+) -> None:
+    tangent = _unit(raw_tangent)
+    p_target = target_command(p_act, tangent, force, stiffness)
+    split = decompose(p_target - p_act, tangent)
+    assert stiffness * split.along_m == pytest.approx(force, rel=1e-9)
+    assert stiffness * np.linalg.norm(split.d_cross) <= 1e-6 * force
+
+
+@settings(max_examples=200, deadline=None)
+@given(p_from=vectors, p_to=vectors, max_step=st.floats(1e-6, 1.0))
+def test_step_toward_never_exceeds_the_step_and_goes_straight(
+    p_from: np.ndarray, p_to: np.ndarray, max_step: float
+) -> None:
+    p_next = step_toward(p_from, p_to, max_step)
+    assert np.linalg.norm(p_next - p_from) <= max_step + 1e-12
+    remaining_before = np.linalg.norm(p_to - p_from)
+    remaining_after = np.linalg.norm(p_to - p_next)
+    assert remaining_after <= remaining_before + 1e-12
+    if remaining_before <= max_step:
+        np.testing.assert_array_equal(p_next, p_to)
+
+
+def test_step_toward_returns_a_copy() -> None:
+    target = np.array([1.0, 2.0, 3.0])
+    result = step_toward(np.zeros(3), target, 10.0)
+    result[0] = 99.0
+    assert target[0] == 1.0
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("inf")])
+def test_rate_limit_rejects_bad_speed(value: float) -> None:
+    with pytest.raises(ConfigError, match="max_speed_m_per_s"):
+        RateLimit(max_speed_m_per_s=value)
+
+
+def test_rate_limit_steps() -> None:
+    rate = RateLimit(max_speed_m_per_s=0.25, max_rate_rad_per_s=1.0)
+    assert rate.max_step_m(0.001) == pytest.approx(2.5e-4)
+    assert rate.max_turn_rad(0.002) == pytest.approx(2e-3)

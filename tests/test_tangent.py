@@ -1,0 +1,388 @@
+"""Tests of the tangent estimators (control/tangent/).
+
+Accuracy model used for the bounds (the point moves at 0.05 m/s, one sample per 1 ms cycle,
+Gaussian noise of standard deviation ``sigma`` per axis, errors measured after 60 mm of
+travel against the true tangent at the true current point):
+
+    error <= 1.1 * lag / R + noise_term(sigma)      [rad, deg below]
+
+with the lag of each estimator on a circle of radius R (h = sampling spacing):
+
+    displacement: lag = 1.5 d_min + h   (chord direction, then travel until the next update)
+    window:       lag = window / 2 + h  (the line is the chord of the window)
+    circle:       lag = h              (taken at Pt, then held until the next sample)
+
+and noise_term from the worst of 5 seeds, times about 1.5 (deg):
+
+    sigma          0.5 mm   2 mm
+    displacement   10       16      (patent method: d_min = 5 mm chord, noise / d_min)
+    window          3        8
+    circle          3.5     12
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from predforce.control.tangent import (
+    ESTIMATOR_NAMES,
+    CircleFitTangentEstimator,
+    DisplacementTangentEstimator,
+    TangentEstimate,
+    TangentEstimator,
+    WindowFitTangentEstimator,
+    make_estimator,
+)
+from predforce.errors import ConfigError
+
+SPEED_M_PER_CYCLE = 5e-5
+NOISE_TERM_DEG = {
+    "displacement": {0.0: 0.0, 5e-4: 10.0, 2e-3: 16.0},
+    "window": {0.0: 0.0, 5e-4: 3.0, 2e-3: 8.0},
+    "circle": {0.0: 0.0, 5e-4: 3.5, 2e-3: 12.0},
+}
+
+
+def _lag_m(estimator: TangentEstimator) -> float:
+    h = estimator.sample_spacing_m
+    if isinstance(estimator, DisplacementTangentEstimator):
+        return 1.5 * estimator.min_distance_m + h
+    if isinstance(estimator, WindowFitTangentEstimator):
+        return estimator.window_m / 2.0 + h
+    return h
+
+
+def _circle(radius_m: float, length_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    s = np.arange(0.0, length_m, SPEED_M_PER_CYCLE)
+    theta = s / radius_m
+    # A tilted plane, so that nothing relies on z = 0.
+    e1 = np.array([1.0, 0.0, 0.0])
+    e2 = np.array([0.0, math.cos(0.3), math.sin(0.3)])
+    center = np.array([0.3, -0.2, 0.5])
+    points = center + radius_m * (np.outer(np.cos(theta), e1) + np.outer(np.sin(theta), e2))
+    tangents = np.outer(-np.sin(theta), e1) + np.outer(np.cos(theta), e2)
+    return s, points, tangents
+
+
+def _helix(radius_m: float, pitch_m: float, length_m: float):
+    c = math.hypot(2.0 * math.pi * radius_m, pitch_m)
+    s = np.arange(0.0, length_m, SPEED_M_PER_CYCLE)
+    theta = 2.0 * math.pi * s / c
+    points = np.column_stack(
+        (radius_m * np.cos(theta), radius_m * np.sin(theta), pitch_m * theta / (2 * math.pi))
+    )
+    tangents = np.column_stack(
+        (
+            -2 * math.pi * radius_m * np.sin(theta),
+            2 * math.pi * radius_m * np.cos(theta),
+            np.full_like(theta, pitch_m),
+        )
+    )
+    return s, points, tangents / c
+
+
+def _run(estimator: TangentEstimator, points: np.ndarray) -> list[TangentEstimate]:
+    return [estimator.update(p) for p in points]
+
+
+def _angles_deg(estimates: list[TangentEstimate], tangents: np.ndarray) -> np.ndarray:
+    est = np.array([e.tangent for e in estimates])
+    cos = np.clip(np.einsum("ij,ij->i", est, tangents), -1.0, 1.0)
+    return np.degrees(np.arccos(cos))
+
+
+# --------------------------------------------------------------------------- factory
+def test_make_estimator_builds_each_name() -> None:
+    classes = {
+        "displacement": DisplacementTangentEstimator,
+        "window": WindowFitTangentEstimator,
+        "circle": CircleFitTangentEstimator,
+    }
+    assert set(ESTIMATOR_NAMES) == set(classes)
+    for name in ESTIMATOR_NAMES:
+        assert type(make_estimator(name)) is classes[name]
+    assert make_estimator("window", window_m=0.03).window_m == 0.03
+
+
+def test_make_estimator_unknown_name_lists_valid_names() -> None:
+    with pytest.raises(ConfigError) as info:
+        make_estimator("kalman")
+    assert info.value.field == "estimator"
+    for name in ESTIMATOR_NAMES:
+        assert name in str(info.value)
+
+
+def test_make_estimator_unknown_parameter() -> None:
+    with pytest.raises(ConfigError) as info:
+        make_estimator("displacement", window_m=0.02)
+    assert info.value.field == "estimator.window_m"
+
+
+# ------------------------------------------------------------------------ bad input
+@pytest.mark.parametrize("name", ESTIMATOR_NAMES)
+@pytest.mark.parametrize(
+    "point",
+    [
+        np.array([np.nan, 0.0, 0.0]),
+        np.array([0.0, np.inf, 0.0]),
+        np.zeros(2),
+        np.zeros((3, 1)),
+        [1.0, 2.0],
+        "abc",
+        [1.0, None, 2.0],
+    ],
+)
+def test_bad_point_raises_config_error(name: str, point: object) -> None:
+    estimator = make_estimator(name)
+    estimator.update(np.zeros(3))
+    with pytest.raises(ConfigError) as info:
+        estimator.update(point)  # type: ignore[arg-type]
+    assert info.value.field == "p_act"
+
+
+def test_list_and_int_points_are_accepted() -> None:
+    estimator = make_estimator("window")
+    for i in range(60):
+        estimator.update([i * 0.001, 0, 0])
+    assert estimator.estimate.valid
+    np.testing.assert_allclose(estimator.estimate.tangent, [1.0, 0.0, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("name", "params", "field"),
+    [
+        ("window", {"window_m": -0.01}, "window_m"),
+        ("window", {"window_m": float("nan")}, "window_m"),
+        ("circle", {"window_m": 0.0}, "window_m"),
+        ("circle", {"min_straightness": 1.5}, "min_straightness"),
+        ("displacement", {"min_distance_m": "x"}, "min_distance_m"),
+        ("displacement", {"noise_m": -1e-3}, "noise_m"),
+        ("window", {"sample_spacing_m": 0.0}, "sample_spacing_m"),
+        ("circle", {"max_turn_rad": 4.0}, "max_turn_rad"),
+        ("circle", {"flip_confirm_samples": 0}, "flip_confirm_samples"),
+        ("window", {"initial_tangent": [0.0, 0.0, 0.0]}, "initial_tangent"),
+        ("window", {"initial_tangent": [1.0, 0.0]}, "initial_tangent"),
+        ("window", {"initial_tangent": [1.0, np.nan, 0.0]}, "initial_tangent"),
+    ],
+)
+def test_bad_parameters_raise_config_error(name: str, params: dict, field: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        make_estimator(name, **params)
+    assert info.value.field == field
+
+
+@pytest.mark.parametrize("name", ESTIMATOR_NAMES)
+def test_predict_rejects_non_finite(name: str) -> None:
+    with pytest.raises(ConfigError):
+        make_estimator(name).predict(float("nan"))
+
+
+# --------------------------------------------------------------------- start, reset
+@pytest.mark.parametrize("name", ESTIMATOR_NAMES)
+def test_invalid_before_enough_motion_keeps_initial_tangent(name: str) -> None:
+    initial = np.array([0.0, 0.0, 2.0])
+    estimator = make_estimator(name, initial_tangent=initial)
+    assert not estimator.estimate.valid
+    np.testing.assert_array_equal(estimator.estimate.tangent, [0.0, 0.0, 1.0])
+    # 2 mm of travel along x: less than any default minimum travel.
+    for x in np.arange(0.0, 0.002, SPEED_M_PER_CYCLE):
+        estimate = estimator.update(np.array([x, 0.0, 0.0]))
+        assert not estimate.valid
+        np.testing.assert_array_equal(estimate.tangent, [0.0, 0.0, 1.0])
+    for x in np.arange(0.002, 0.05, SPEED_M_PER_CYCLE):
+        estimate = estimator.update(np.array([x, 0.0, 0.0]))
+    assert estimate.valid
+    np.testing.assert_allclose(estimate.tangent, [1.0, 0.0, 0.0], atol=1e-9)
+
+
+def test_no_initial_tangent_gives_zero_vector_not_nan() -> None:
+    estimator = make_estimator("circle")
+    estimate = estimator.update(np.ones(3))
+    assert not estimate.valid
+    np.testing.assert_array_equal(estimate.tangent, np.zeros(3))
+    np.testing.assert_array_equal(estimator.predict(0.1), np.zeros(3))
+
+
+@pytest.mark.parametrize("name", ESTIMATOR_NAMES)
+def test_reset_clears_history(name: str) -> None:
+    estimator = make_estimator(name, initial_tangent=[0.0, 1.0, 0.0])
+    for x in np.arange(0.0, 0.05, SPEED_M_PER_CYCLE):
+        estimator.update(np.array([x, 0.0, 0.0]))
+    assert estimator.estimate.valid
+    estimator.reset()
+    assert estimator.sample_count == 0
+    assert not estimator.estimate.valid
+    np.testing.assert_array_equal(estimator.estimate.tangent, [0.0, 1.0, 0.0])
+    estimator.reset(initial_tangent=[0.0, 0.0, -3.0])
+    np.testing.assert_array_equal(estimator.estimate.tangent, [0.0, 0.0, -1.0])
+
+
+@pytest.mark.parametrize("name", ESTIMATOR_NAMES)
+def test_stationary_point_returns_the_same_read_only_estimate(name: str) -> None:
+    estimator = make_estimator(name)
+    for x in np.arange(0.0, 0.05, SPEED_M_PER_CYCLE):
+        estimator.update(np.array([x, 0.0, 0.0]))
+    first = estimator.update(np.array([0.05, 0.0, 0.0]))
+    for _ in range(100):
+        assert estimator.update(np.array([0.05, 0.0, 0.0])) is first
+    assert estimator.estimate is first
+    with pytest.raises(ValueError):
+        first.tangent[0] = 2.0
+
+
+# ---------------------------------------------------------------------- accuracy
+@settings(max_examples=25, deadline=None)
+@given(
+    direction=st.tuples(*(st.floats(-1.0, 1.0),) * 3).filter(
+        lambda v: math.sqrt(sum(c * c for c in v)) > 0.1
+    ),
+    start=st.tuples(*(st.floats(-2.0, 2.0),) * 3),
+    name=st.sampled_from(ESTIMATOR_NAMES),
+)
+def test_noise_free_line_is_exact(direction, start, name) -> None:
+    unit = np.array(direction) / np.linalg.norm(direction)
+    s = np.arange(0.0, 0.08, 4 * SPEED_M_PER_CYCLE)
+    estimator = make_estimator(name)
+    estimates = _run(estimator, np.array(start) + np.outer(s, unit))
+    assert estimates[-1].valid
+    assert float(np.max(_angles_deg(estimates[-100:], np.tile(unit, (100, 1))))) < 1e-5
+
+
+@pytest.mark.parametrize("name", ESTIMATOR_NAMES)
+@pytest.mark.parametrize("radius_m", [0.1, 0.5, 2.0])
+@pytest.mark.parametrize("noise_m", [0.0, 5e-4, 2e-3])
+def test_circle_accuracy(name: str, radius_m: float, noise_m: float) -> None:
+    rng = np.random.default_rng(7)
+    s, points, tangents = _circle(radius_m, min(0.2, math.pi * radius_m))
+    measured = points + rng.normal(0.0, noise_m, points.shape)
+    estimator = make_estimator(name, initial_tangent=tangents[0], noise_m=noise_m)
+    estimates = _run(estimator, measured)
+    steady = s > 0.06
+    errors = _angles_deg(estimates, tangents)[steady]
+    bound = math.degrees(1.1 * _lag_m(estimator) / radius_m) + NOISE_TERM_DEG[name][noise_m]
+    assert errors.max() <= bound, (errors.max(), bound)
+    assert np.mean([e.valid for e, k in zip(estimates, steady, strict=True) if k]) > 0.9
+
+
+def test_circle_estimator_curvature_and_residual() -> None:
+    _, points, _ = _circle(0.25, 0.15)
+    estimator = CircleFitTangentEstimator()
+    _run(estimator, points)
+    assert estimator.estimate.curvature_per_m == pytest.approx(4.0, rel=1e-3)
+    assert estimator.estimate.residual_m < 1e-5
+    rng = np.random.default_rng(3)
+    estimator = CircleFitTangentEstimator(noise_m=5e-4)
+    _run(estimator, points + rng.normal(0.0, 5e-4, points.shape))
+    assert estimator.estimate.curvature_per_m == pytest.approx(4.0, rel=0.3)
+
+
+def test_circle_estimator_falls_back_to_a_line() -> None:
+    rng = np.random.default_rng(4)
+    s = np.arange(0.0, 0.1, SPEED_M_PER_CYCLE)
+    points = np.outer(s, [0.0, 0.6, 0.8]) + rng.normal(0.0, 1e-3, (s.size, 3))
+    estimator = CircleFitTangentEstimator(noise_m=1e-3)
+    line_count = 0
+    for p in points:
+        estimate = estimator.update(p)
+        line_count += estimate.valid and estimate.curvature_per_m == 0.0
+    assert line_count > 0
+    assert float(estimator.estimate.tangent @ np.array([0.0, 0.6, 0.8])) > math.cos(
+        math.radians(3.0)
+    )
+
+
+@pytest.mark.parametrize(("name", "bound_deg"), [("window", 5.0), ("circle", 0.5)])
+def test_helix_accuracy(name: str, bound_deg: float) -> None:
+    s, points, tangents = _helix(radius_m=0.3, pitch_m=0.2, length_m=0.2)
+    estimates = _run(make_estimator(name), points)
+    errors = _angles_deg(estimates, tangents)[s > 0.06]
+    assert errors.max() < bound_deg
+
+
+def test_predict_on_a_circle() -> None:
+    radius_m, ahead_m = 0.2, 0.05
+    _, points, tangents = _circle(radius_m, 0.2)
+    estimator = CircleFitTangentEstimator()
+    index = 3000
+    _run(estimator, points[: index + 1])
+    ahead_index = index + round(ahead_m / SPEED_M_PER_CYCLE)
+    predicted = estimator.predict(ahead_m)
+    assert np.linalg.norm(predicted) == pytest.approx(1.0)
+    error = math.degrees(math.acos(min(1.0, float(predicted @ tangents[ahead_index]))))
+    assert error < 0.2
+    # Zero look-ahead is the current tangent; the window estimator does not rotate.
+    np.testing.assert_allclose(estimator.predict(0.0), estimator.estimate.tangent)
+    window = WindowFitTangentEstimator()
+    _run(window, points[: index + 1])
+    np.testing.assert_array_equal(window.predict(ahead_m), window.estimate.tangent)
+
+
+# ---------------------------------------------------------------------- robustness
+@pytest.mark.parametrize("name", ESTIMATOR_NAMES)
+@pytest.mark.parametrize("declared", [True, False])
+def test_no_flip_under_noise(name: str, declared: bool) -> None:
+    """2 mm noise on a line: the tangent never points backwards, even with noise undeclared."""
+    rng = np.random.default_rng(11)
+    noise_m = 2e-3
+    s = np.arange(0.0, 0.2, SPEED_M_PER_CYCLE)
+    direction = np.array([0.0, 0.0, 1.0])
+    points = np.outer(s, direction) + rng.normal(0.0, noise_m, (s.size, 3))
+    estimator = make_estimator(
+        name, initial_tangent=direction, noise_m=noise_m if declared else 0.0
+    )
+    dots = np.array([estimator.update(p).tangent @ direction for p in points])
+    assert dots.min() > 0.0
+    if declared:
+        assert dots[s > 0.06].min() > math.cos(math.radians(20.0))
+
+
+@pytest.mark.parametrize("name", ESTIMATOR_NAMES)
+def test_stationary_noisy_point_does_not_wander(name: str) -> None:
+    rng = np.random.default_rng(5)
+    noise_m = 2e-3
+    s = np.arange(0.0, 0.1, SPEED_M_PER_CYCLE)
+    direction = np.array([0.6, 0.0, 0.8])
+    path = np.outer(s, direction)
+    estimator = make_estimator(name, noise_m=noise_m)
+    _run(estimator, path + rng.normal(0.0, noise_m, path.shape))
+    at_stop = estimator.estimate.tangent.copy()
+    samples_at_stop = estimator.sample_count
+    rest = path[-1] + rng.normal(0.0, noise_m, (5000, 3))
+    dots = np.array([estimator.update(p).tangent @ at_stop for p in rest])
+    assert dots.min() > math.cos(math.radians(1.0))
+    assert estimator.sample_count <= samples_at_stop + 2
+
+
+@pytest.mark.parametrize("name", ESTIMATOR_NAMES)
+def test_reversal_of_travel_is_accepted_after_confirmation(name: str) -> None:
+    forward = np.arange(0.0, 0.1, SPEED_M_PER_CYCLE)
+    backward = forward[-1] - np.arange(SPEED_M_PER_CYCLE, 0.09, SPEED_M_PER_CYCLE)
+    estimator = make_estimator(name)
+    for x in np.concatenate((forward, backward)):
+        estimate = estimator.update(np.array([x, 0.0, 0.0]))
+    assert estimate.valid
+    np.testing.assert_allclose(estimate.tangent, [-1.0, 0.0, 0.0], atol=1e-9)
+
+
+def test_kink_is_followed() -> None:
+    s = np.arange(0.0, 0.1, SPEED_M_PER_CYCLE)
+    first = np.outer(s, [1.0, 0.0, 0.0])
+    second = first[-1] + np.outer(s, [0.0, 1.0, 0.0])
+    for name in ESTIMATOR_NAMES:
+        estimator = make_estimator(name)
+        _run(estimator, np.concatenate((first, second)))
+        np.testing.assert_allclose(estimator.estimate.tangent, [0.0, 1.0, 0.0], atol=1e-9)
+
+
+def test_history_buffer_is_bounded() -> None:
+    _, points, _ = _circle(0.3, 1.5)
+    estimator = CircleFitTangentEstimator()
+    capacity = estimator._points.shape[0]
+    for p in points:
+        estimator.update(p)
+        assert estimator.sample_count <= capacity
+    assert estimator.estimate.valid
