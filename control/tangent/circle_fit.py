@@ -35,7 +35,7 @@ class CircleFitTangentEstimator(TangentEstimator):
        ``N = [[8 mean(u^2+v^2), 0, 0, 2], [0, 1, 0, 0], [0, 0, 1, 0], [2, 0, 0, 0]]``:
        the eigenvector of ``N^-1 M`` with the smallest positive eigenvalue. A line is the
        case ``A = 0``, so nothing diverges as the curvature vanishes.
-    3. Curvature ``kappa = 2 |A| / sqrt(B^2 + C^2 - 4 A D)``; tangent at the newest sample
+    3. Curvature ``kappa = 2 |A| / sqrt(B^2 + C^2 - 4 A D)``; tangent at the current point,
        perpendicular to ``grad f = (2 A u + B, 2 A v + C)`` at the in-plane projection
        ``(u, v)`` of the current raw ``Pt`` (the radial direction there), signed by travel
        (positive along ``x_k - x_mid``, the chord from the middle of the window);
