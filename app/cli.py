@@ -48,9 +48,10 @@ def _cmd_scenarios() -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
     from predforce.simulation import simulate
     from predforce.viz.plots import plot_run
-    from tqdm import tqdm
 
     scenario = load_scenario(args.scenario).with_overrides(
         mode=args.mode,

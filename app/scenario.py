@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
 from predforce.errors import ConfigError
 
 MODES = ("auto", "model-based", "force-accommodation")

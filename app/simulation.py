@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+
 from predforce.control.modes import (
     CommandGenerator,
     ForceAccommodationGenerator,
@@ -35,7 +36,7 @@ from predforce.control.modes import (
     PredictiveForceGenerator,
 )
 from predforce.control.qp import ArmController, solve_ik
-from predforce.control.rule import RateLimit, step_toward
+from predforce.control.rule import RateLimit, step_toward, turn_toward
 from predforce.control.tangent import make_estimator
 from predforce.errors import ConfigError, UnreachableError
 from predforce.metrics import compute_metrics
@@ -117,9 +118,8 @@ def _generator(scenario: Scenario, setup: _Setup) -> CommandGenerator:
     )
     initial_tangent = initial_tangent / np.linalg.norm(initial_tangent)
     if scenario.mode == "auto":
-        estimator = make_estimator(
-            scenario.estimator, initial_tangent=initial_tangent, **scenario.estimator_params
-        )
+        params = {"noise_m": scenario.measurement_noise_m, **scenario.estimator_params}
+        estimator = make_estimator(scenario.estimator, initial_tangent=initial_tangent, **params)
         return PredictiveForceGenerator(
             estimator,
             scenario.target_force_n,
@@ -139,14 +139,6 @@ def _generator(scenario: Scenario, setup: _Setup) -> CommandGenerator:
             scenario.target_force_n * initial_tangent, scenario.stiffness_n_per_m
         )
     raise ConfigError("mode", scenario.mode, "not a mode of this runner")
-
-
-def _turn_toward(rotation: np.ndarray, target: np.ndarray, max_turn_rad: float) -> np.ndarray:
-    error = pin.log3(target @ rotation.T)
-    angle = float(np.linalg.norm(error))
-    if angle <= max_turn_rad:
-        return target
-    return pin.exp3(error * (max_turn_rad / angle)) @ rotation
 
 
 class _DelayLine:
@@ -205,6 +197,7 @@ def simulate(
     length_m = true_path.length_m
     qp_failures = 0
     interrupted: str | None = None
+    failure: BaseException | None = None
     row = np.empty(len(log.columns) - 1)
     nq = robot.nq
     try:
@@ -217,7 +210,7 @@ def simulate(
             measurement = downlink.push(Measurement(t_s, p_meas, rotation_grasp))
             target = generator.target(measurement)
             p_sent = step_toward(p_sent, target.p_target, max_step_m)
-            rotation_sent = _turn_toward(rotation_sent, target.rotation_target, max_turn_rad)
+            rotation_sent = turn_toward(rotation_sent, target.rotation_target, max_turn_rad)
             p_received, rotation_received = uplink.push((p_sent, rotation_sent))
             result = controller.step(q, p_received, rotation_received, dt_s)
             if not result.success:
@@ -246,8 +239,9 @@ def simulate(
             if scenario.stop_on_completion and state.s_m >= 0.99 * length_m:
                 break
             plant.step(force, torque, dt_s)
-    except KeyboardInterrupt:
-        interrupted = "KeyboardInterrupt"
+    except BaseException as error:
+        failure = error
+        interrupted = f"{type(error).__name__}: {error}".rstrip(": ")
     finally:
         log.close()
     metrics = _metrics(scenario, setup, log)
@@ -269,8 +263,8 @@ def simulate(
     result_obj = RunResult(
         scenario, metrics, log, robot, true_path, setup.nominal_path, metrics["wall_time_s"]
     )
-    if interrupted is not None:
-        raise KeyboardInterrupt
+    if failure is not None:
+        raise failure
     return result_obj
 
 

@@ -14,26 +14,38 @@ import pinocchio as pin
 
 
 class OrientationFollower:
-    """Estimates the grasp's angular velocity from measured rotations and predicts it ahead."""
+    """Estimates the grasp's angular velocity from measured rotations and predicts it ahead.
 
-    def __init__(self, window_s: float = 0.05, dt_s: float = 0.001) -> None:
-        self._window_cycles = max(1, round(window_s / dt_s))
-        self._dt_s = dt_s
-        self._history: deque[np.ndarray] = deque(maxlen=self._window_cycles + 1)
+    The history keeps one rotation every ``stride`` cycles over ``window_s``; the angular
+    velocity is the rotation between the oldest and newest kept sample over their time
+    apart, refreshed when a sample is kept (so most cycles cost a counter increment).
+    """
+
+    def __init__(self, window_s: float = 0.05, dt_s: float = 0.001, stride: int = 10) -> None:
+        self._stride = max(1, stride)
+        samples = max(2, round(window_s / (dt_s * self._stride)) + 1)
+        self._sample_dt_s = dt_s * self._stride
+        self._history: deque[np.ndarray] = deque(maxlen=samples)
+        self._cycle = 0
         self.angular_velocity_in_world = np.zeros(3)
 
     def reset(self) -> None:
         """Forget the history (e.g. at a new task)."""
         self._history.clear()
+        self._cycle = 0
         self.angular_velocity_in_world = np.zeros(3)
 
     def update(self, rotation_act: np.ndarray) -> None:
-        """Add a measured grasp rotation (3x3, world) and refresh the angular-velocity estimate."""
+        """Add a measured grasp rotation (3x3, world); refresh the estimate every ``stride``."""
+        keep = self._cycle % self._stride == 0
+        self._cycle += 1
+        if not keep:
+            return
         self._history.append(rotation_act)
         if len(self._history) > 1:
-            oldest = self._history[0]
-            elapsed_s = (len(self._history) - 1) * self._dt_s
-            self.angular_velocity_in_world = pin.log3(rotation_act @ oldest.T) / elapsed_s
+            elapsed_s = (len(self._history) - 1) * self._sample_dt_s
+            relative = rotation_act @ self._history[0].T
+            self.angular_velocity_in_world = pin.log3(relative) / elapsed_s
 
     def predict(self, rotation_act: np.ndarray, lead_s: float) -> np.ndarray:
         """Rotation the grasp will have ``lead_s`` seconds after ``rotation_act`` was measured."""

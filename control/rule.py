@@ -15,9 +15,12 @@ Fd     ``target_force_n``   wanted force along the path [N]
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
+
 from predforce.errors import ConfigError
 
 
@@ -53,6 +56,21 @@ def step_toward(p_from: np.ndarray, p_to: np.ndarray, max_step_m: float) -> np.n
     if dist <= max_step_m:
         return p_to.copy()
     return p_from + delta * (max_step_m / dist)
+
+
+def turn_toward(
+    rotation_from: np.ndarray, rotation_to: np.ndarray, max_turn_rad: float
+) -> np.ndarray:
+    """Rotate ``rotation_from`` toward ``rotation_to`` by at most ``max_turn_rad``."""
+    # cos(angle) = (trace(to from^T) - 1) / 2, and trace(A B^T) = sum(A * B): the common
+    # case (within the limit) costs one dot product.
+    if (float(np.vdot(rotation_to, rotation_from)) - 1.0) * 0.5 >= math.cos(max_turn_rad):
+        return rotation_to
+    error = pin.log3(rotation_to @ rotation_from.T)
+    angle = float(np.linalg.norm(error))
+    if angle <= max_turn_rad:
+        return rotation_to
+    return pin.exp3(error * (max_turn_rad / angle)) @ rotation_from
 
 
 @dataclass(frozen=True)

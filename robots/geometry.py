@@ -23,6 +23,7 @@ import itertools
 import math
 
 import numpy as np
+
 from predforce.robots.paths.compound import CompoundPath
 from predforce.robots.paths.hinge import HingePath
 from predforce.robots.paths.path import ConstraintPath, FloatArray, perpendicular_unit

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
+
 from predforce.errors import ConfigError
 
 ROBOT_NAMES: tuple[str, ...] = ("panda", "ur5", "ur10", "xarm7")

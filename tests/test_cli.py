@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from predforce.cli import main
 from predforce.metrics import METRIC_KEYS, compute_metrics
 from predforce.robots.registry import load_robot

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from predforce.metrics import METRIC_KEYS, compute_metrics, working_window
 from predforce.robots.paths import SlidePath
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from predforce.errors import ConfigError
 from predforce.robots.paths import (
     PATH_TYPES,

@@ -9,6 +9,7 @@ import pinocchio as pin
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from predforce.control.qp import (
     SOLVER_NAMES,
     ArmController,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from predforce.control.qp import solve_ik
 from predforce.errors import ConfigError
 from predforce.robots.registry import ROBOT_NAMES, load_robot

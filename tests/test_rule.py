@@ -3,11 +3,19 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-from predforce.control.rule import RateLimit, decompose, step_toward, target_command
+
+from predforce.control.rule import (
+    RateLimit,
+    decompose,
+    step_toward,
+    target_command,
+    turn_toward,
+)
 from predforce.errors import ConfigError
 
 finite = st.floats(-10.0, 10.0, allow_nan=False)
@@ -82,3 +90,31 @@ def test_rate_limit_steps() -> None:
     rate = RateLimit(max_speed_m_per_s=0.25, max_rate_rad_per_s=1.0)
     assert rate.max_step_m(0.001) == pytest.approx(2.5e-4)
     assert rate.max_turn_rad(0.002) == pytest.approx(2e-3)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    axis_from=vectors.filter(lambda v: np.linalg.norm(v) > 1e-3),
+    axis_to=vectors.filter(lambda v: np.linalg.norm(v) > 1e-3),
+    angle_from=st.floats(0.0, 3.0),
+    angle_to=st.floats(0.0, 3.0),
+    max_turn=st.floats(1e-5, 1.0),
+)
+def test_turn_toward_is_bounded_and_reaches_close_targets(
+    axis_from: np.ndarray,
+    axis_to: np.ndarray,
+    angle_from: float,
+    angle_to: float,
+    max_turn: float,
+) -> None:
+    r_from = pin.exp3(_unit(axis_from) * angle_from)
+    r_to = pin.exp3(_unit(axis_to) * angle_to)
+    r_next = turn_toward(r_from, r_to, max_turn)
+    np.testing.assert_allclose(r_next @ r_next.T, np.eye(3), atol=1e-9)
+    turned = np.linalg.norm(pin.log3(r_next @ r_from.T))
+    assert turned <= max_turn + 1e-7
+    before = np.linalg.norm(pin.log3(r_to @ r_from.T))
+    after = np.linalg.norm(pin.log3(r_to @ r_next.T))
+    assert after <= before + 1e-7
+    if before <= max_turn - 1e-6:
+        np.testing.assert_allclose(r_next, r_to, atol=1e-12)

@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
+
 from predforce.errors import ConfigError
 from predforce.scenario import (
     DEFAULT_SCENARIO,

@@ -28,6 +28,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from predforce.control.tangent import (
     ESTIMATOR_NAMES,
     CircleFitTangentEstimator,

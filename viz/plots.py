@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+
 from predforce.metrics import split_forces
 from predforce.robots.paths import ConstraintPath
 

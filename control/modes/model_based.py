@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from predforce.control.modes.base import CommandGenerator, CommandTarget, Measurement
 from predforce.control.rule import target_command
 from predforce.robots.paths import ConstraintPath

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
+
 from predforce.control.modes.base import CommandGenerator, CommandTarget, Measurement
 from predforce.control.orientation import OrientationFollower
 from predforce.control.rule import target_command

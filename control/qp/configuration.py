@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+
 from predforce.errors import ConfigError
 from predforce.robots.registry import Robot
 

@@ -36,6 +36,7 @@ import math
 
 import numpy as np
 import pinocchio as pin
+
 from predforce.control.qp.configuration import Configuration
 from predforce.control.qp.limits import ConfigurationLimit, VelocityLimit
 from predforce.control.qp.problem import QPProblem

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pinocchio as pin
+
 from predforce.control.qp.controller import ArmController
 from predforce.errors import ConfigError, UnreachableError
 from predforce.robots.registry import Robot

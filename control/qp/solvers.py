@@ -23,6 +23,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
+
 from predforce.control.qp.problem import QPProblem
 from predforce.errors import ConfigError
 

@@ -34,6 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
+
 from predforce.control.tangent.estimate import TangentEstimate
 from predforce.errors import ConfigError
 

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike
+
 from predforce.control.tangent.base import (
     DEFAULT_SAMPLE_SPACING_M,
     NOISE_TRAVEL_FACTOR,

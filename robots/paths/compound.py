@@ -24,6 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
+
 from predforce.errors import ConfigError
 from predforce.robots.paths.path import (
     ConstraintPath,

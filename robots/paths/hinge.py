@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike
+
 from predforce.errors import ConfigError
 from predforce.robots.paths.path import as_finite_float, as_unit_vector3, as_vector3
 from predforce.robots.paths.screw import ScrewPath

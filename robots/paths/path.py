@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
 from predforce.errors import ConfigError
 
 FloatArray = NDArray[np.float64]

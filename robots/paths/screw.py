@@ -25,6 +25,7 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike
+
 from predforce.errors import ConfigError
 from predforce.robots.paths.path import (
     EPS_LENGTH_M,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
+
 from predforce.errors import ConfigError
 from predforce.robots.paths.path import (
     EPS_LENGTH_M,

@@ -23,6 +23,7 @@ import bisect
 
 import numpy as np
 from numpy.typing import ArrayLike
+
 from predforce.errors import ConfigError
 from predforce.robots.paths.path import (
     ConstraintPath,

@@ -1,0 +1,629 @@
+"""Benchmark: predforce's per-cycle controller time vs pink's ``solve_ik`` on the same task.
+
+What is measured, on each robot, on the default ``hinge-panel`` scenario (robot overridden):
+
+1. **predforce cycle** [us]: the controller part of one closed-loop cycle, exactly as in
+   :func:`predforce.simulation.simulate`: ``PredictiveForceGenerator.target`` (tangent
+   estimator update + predictive-force rule + orientation follower), the command rate limit
+   (``step_toward`` + ``_turn_toward``), ``ArmController.step`` (kinematics + QP build + QP
+   solve) and ``pin.integrate``. The plant, the delay lines, the force FK and the logging
+   are driven exactly as ``simulate`` does but are outside the timer. Timed with
+   ``time.perf_counter_ns`` on every cycle of a real closed-loop run, with OSQP (default)
+   and with daqp. The loop runs exactly ``--cycles`` cycles (it does not stop when the
+   panel reaches its end stop, so long runs include cycles pushing against the stop).
+2. **simulation throughput** [cycles/s]: full ``simulate()`` cycles per second (plant,
+   measurement, controller, logging), measured between the first and the last progress
+   callback, so setup (reach-check IK) and the metrics are excluded.
+3. **pink** [us]: ``pink.solve_ik`` on the same task, replaying the target sequence
+   ``(p_target, R_target)`` that predforce's OSQP run sent to its QP, from the same start
+   configuration. Tasks mirror predforce's QP term by term: pink squares its task costs,
+   so cost = sqrt(predforce weight) (frame: position 1, orientation sqrt(0.1); posture
+   sqrt(1e-3) toward ``q_home`` with gain ``k_q dt``; Tikhonov damping 1e-6); limits are
+   pink's defaults (configuration limit, gain 0.5, and velocity limit, with the model's
+   velocity limits set to predforce's ``v_max``). Only ``solve_ik`` + the configuration
+   update (``integrate_inplace``: integrate + forward kinematics) are timed. Every solver in
+   ``qpsolvers.available_solvers`` is run; "fastest" is the one with the lowest median.
+   pink+OSQP runs with qpsolvers' defaults (OSQP's default tolerances, set up from scratch
+   every call) and once more with predforce's tolerances (``eps_abs = eps_rel = 1e-10``).
+   The largest tool-position gap between pink's and predforce's trajectories is printed to
+   show both solve the same problem.
+4. **where the time goes** (first robot, OSQP): separate timers around the estimator
+   update and predict, the orientation follower, the rest of the rule and rate limits, the
+   kinematics, the QP build, the QP solve and the integration (instance-level wrappers,
+   in a separate run, so their small overhead does not touch the numbers above).
+
+The printed tables are Markdown; the last line of output is one JSON object mapping each
+robot to its numbers (predforce with OSQP). pink is optional (``pip install '.[bench]'``);
+without it the pink columns are null.
+
+Usage::
+
+    python experiments/bench_controller.py            # 5000 cycles, all robots
+    python experiments/bench_controller.py --quick    # short smoke run
+    python experiments/bench_controller.py --robots panda ur5 --cycles 20000
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import json
+import math
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from tqdm import tqdm
+
+from predforce.control.modes import Measurement
+from predforce.control.qp import ArmController
+from predforce.control.rule import RateLimit, step_toward
+from predforce.errors import PredforceError
+from predforce.robots.registry import ROBOT_NAMES, load_robot
+from predforce.robots.truss import TrussPlant
+from predforce.scenario import Scenario, load_scenario
+
+# The closed loop's own helpers, so the timed cycle is the one simulate() runs.
+from predforce.simulation import (
+    _DelayLine,
+    _generator,
+    _setup,
+    _turn_toward,
+    robot_base_pose,
+    simulate,
+)
+
+try:
+    import pink
+    import qpsolvers
+    from pink.exceptions import PinkError
+
+    PINK_IMPORT_ERROR: str | None = None
+except ImportError as _error:  # pink is the optional 'bench' extra
+    pink = None
+    qpsolvers = None
+    PinkError = Exception
+    PINK_IMPORT_ERROR = (
+        f"pink is not importable ({_error}); it is the optional 'bench' extra: "
+        "pip install '.[bench]'. Reporting predforce numbers only (pink columns null)."
+    )
+
+SCENARIO_NAME = "hinge-panel"
+QUICK_CYCLES = 300
+PREDFORCE_SOLVERS = ("osqp", "daqp")
+# predforce's OSQP tolerances (see predforce.control.qp.solvers.OsqpSolver).
+TIGHT_OSQP_OPTIONS = {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 4000, "polishing": False}
+PACKAGES = (
+    "predforce",
+    "pin",
+    "pin-pink",
+    "qpsolvers",
+    "osqp",
+    "daqp",
+    "quadprog",
+    "numpy",
+    "scipy",
+)
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+def _us(values_ns: Sequence[int] | np.ndarray) -> np.ndarray:
+    return np.asarray(values_ns, dtype=np.float64) * 1e-3
+
+
+def _median_us(values_ns: Sequence[int] | np.ndarray) -> float:
+    return float(np.median(_us(values_ns)))
+
+
+def _p99_us(values_ns: Sequence[int] | np.ndarray) -> float:
+    return float(np.percentile(_us(values_ns), 99.0))
+
+
+def _fmt(value: float | None, digits: int = 1) -> str:
+    return "n/a" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"
+
+
+def _round(value: float | None, digits: int = 2) -> float | None:
+    return None if value is None or not math.isfinite(value) else round(value, digits)
+
+
+def machine_lines() -> list[str]:
+    """Describe the machine and the software versions the numbers come from."""
+    cpu = "unknown"
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as cpuinfo:
+            for line in cpuinfo:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        usable = len(os.sched_getaffinity(0))
+    except AttributeError:
+        usable = os.cpu_count() or 0
+    versions = []
+    for package in PACKAGES:
+        try:
+            versions.append(f"{package} {importlib.metadata.version(package)}")
+        except importlib.metadata.PackageNotFoundError:
+            versions.append(f"{package} (not installed)")
+    load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    return [
+        f"- CPU: {cpu}; nproc {os.cpu_count()} (usable by this process: {usable})",
+        f"- load average at start: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}",
+        f"- Python {platform.python_version()} ({platform.python_implementation()}), "
+        f"{platform.system()} {platform.release()}",
+        f"- packages: {', '.join(versions)}",
+        "- note: a shared, virtualised machine; other jobs run alongside, so medians are the "
+        "figures to trust and p99 values are noisy (expect run-to-run spread of 10-30 %).",
+    ]
+
+
+class _Stopwatch:
+    """Wraps a callable and adds the time of each call to ``elapsed_ns`` (reset per cycle)."""
+
+    def __init__(self, function: Callable[..., Any]) -> None:
+        self.function = function
+        self.elapsed_ns = 0
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        start = time.perf_counter_ns()
+        try:
+            return self.function(*args, **kwargs)
+        finally:
+            self.elapsed_ns += time.perf_counter_ns() - start
+
+    def take(self) -> int:
+        """Time accumulated since the last ``take`` [ns]."""
+        elapsed, self.elapsed_ns = self.elapsed_ns, 0
+        return elapsed
+
+
+# ----------------------------------------------------------------------------- predforce
+
+
+@dataclass
+class LoopRun:
+    """Per-cycle timings (and, if recorded, the sequences) of one closed-loop run."""
+
+    cycle_ns: np.ndarray
+    qp_failures: int
+    q_start: np.ndarray
+    targets: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+    tool_positions: np.ndarray | None = None
+    q: np.ndarray | None = None
+    parts_ns: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def run_closed_loop(
+    scenario: Scenario, solver: str, cycles: int, record: bool = False, breakdown: bool = False
+) -> LoopRun:
+    """Drive the closed loop of ``simulate`` for ``cycles`` cycles and time its controller part.
+
+    Timed per cycle: ``generator.target`` + ``step_toward`` + ``_turn_toward`` +
+    ``controller.step`` + ``pin.integrate``. With ``breakdown`` the estimator update, the
+    kinematics and the QP solve are also timed separately through wrappers.
+    """
+    setup = _setup(scenario)
+    robot = setup.robot
+    dt_s = scenario.dt_s
+    rng = np.random.default_rng(scenario.seed)
+    generator = _generator(scenario, setup)
+    controller = ArmController(robot, solver=solver)
+    plant = TrussPlant(
+        setup.true_path,
+        damping_n_s_per_m=scenario.damping_n_s_per_m,
+        friction_n=scenario.friction_n,
+        latch_release_force_n=scenario.latch_release_force_n,
+    )
+    rate = RateLimit(scenario.max_command_speed_m_per_s, scenario.max_command_rate_rad_per_s)
+    max_step_m, max_turn_rad = rate.max_step_m(dt_s), rate.max_turn_rad(dt_s)
+    delay_cycles = round(scenario.delay_s / dt_s)
+    downlink, uplink = _DelayLine(delay_cycles), _DelayLine(delay_cycles)
+    model, data = robot.model, robot.model.createData()
+    q = setup.q_start.copy()
+    pin.framesForwardKinematics(model, data, q)
+    p_sent = data.oMf[robot.tool_frame_id].translation.copy()
+    rotation_sent = data.oMf[robot.tool_frame_id].rotation.copy()
+    stiffness = scenario.stiffness_n_per_m
+    k_rot = scenario.rotational_stiffness_n_m_per_rad
+    noise_m = scenario.measurement_noise_m
+
+    watches: dict[str, _Stopwatch] = {}
+    if breakdown:
+        # Instance-level wrappers (the classes are untouched); each adds ~0.2 us.
+        watches["estimator"] = _Stopwatch(generator.estimator.update)
+        generator.estimator.update = watches["estimator"]
+        watches["predict"] = _Stopwatch(generator.estimator.predict)
+        generator.estimator.predict = watches["predict"]
+        orientation = generator.orientation
+        watches["orientation_update"] = _Stopwatch(orientation.update)
+        orientation.update = watches["orientation_update"]
+        watches["orientation_predict"] = _Stopwatch(orientation.predict)
+        orientation.predict = watches["orientation_predict"]
+        watches["kinematics"] = _Stopwatch(controller.configuration._update_unchecked)
+        controller.configuration._update_unchecked = watches["kinematics"]
+        watches["solve"] = _Stopwatch(controller.solver.solve_finite)
+        controller.solver.solve_finite = watches["solve"]
+    parts: dict[str, list[int]] = {
+        name: []
+        for name in (
+            "estimator",
+            "predict",
+            "orientation",
+            "rule",
+            "kinematics",
+            "build",
+            "solve",
+            "integrate",
+        )
+    }
+
+    cycle_ns = np.empty(cycles, dtype=np.int64)
+    targets: list[tuple[np.ndarray, np.ndarray]] = []
+    tool_positions = np.empty((cycles, 3)) if record else None
+    q_log = np.empty((cycles, robot.nq)) if record else None
+    qp_failures = 0
+    clock = time.perf_counter_ns
+    for k in tqdm(range(cycles), desc=f"{robot.name} {solver}", leave=False, mininterval=0.5):
+        t_s = k * dt_s
+        state = plant.state
+        p_act = state.point
+        rotation_grasp = state.rotation @ setup.grasp_rotation0
+        p_meas = p_act + rng.normal(0.0, noise_m, 3) if noise_m > 0 else p_act
+        measurement = downlink.push(Measurement(t_s, p_meas, rotation_grasp))
+        t0 = clock()
+        target = generator.target(measurement)
+        p_sent = step_toward(p_sent, target.p_target, max_step_m)
+        rotation_sent = _turn_toward(rotation_sent, target.rotation_target, max_turn_rad)
+        t1 = clock()
+        p_received, rotation_received = uplink.push((p_sent, rotation_sent))
+        t2 = clock()
+        result = controller.step(q, p_received, rotation_received, dt_s)
+        t3 = clock()
+        q = pin.integrate(model, q, result.v * dt_s)
+        t4 = clock()
+        cycle_ns[k] = (t1 - t0) + (t4 - t2)
+        if not result.success:
+            qp_failures += 1
+        if breakdown:
+            estimator_ns = watches["estimator"].take()
+            predict_ns = watches["predict"].take()
+            orientation_ns = (
+                watches["orientation_update"].take() + watches["orientation_predict"].take()
+            )
+            kinematics_ns = watches["kinematics"].take()
+            solve_ns = watches["solve"].take()
+            parts["estimator"].append(estimator_ns)
+            parts["predict"].append(predict_ns)
+            parts["orientation"].append(orientation_ns)
+            parts["rule"].append(t1 - t0 - estimator_ns - predict_ns - orientation_ns)
+            parts["kinematics"].append(kinematics_ns)
+            parts["build"].append(t3 - t2 - kinematics_ns - solve_ns)
+            parts["solve"].append(solve_ns)
+            parts["integrate"].append(t4 - t3)
+        pin.framesForwardKinematics(model, data, q)
+        tool = data.oMf[robot.tool_frame_id]
+        p_cmd = tool.translation
+        if record:
+            targets.append((np.array(p_received), np.array(rotation_received)))
+            tool_positions[k] = p_cmd
+            q_log[k] = q
+        force = stiffness * (p_cmd - p_act)
+        torque = k_rot * pin.log3(tool.rotation @ rotation_grasp.T)
+        plant.step(force, torque, dt_s)
+    return LoopRun(
+        cycle_ns=cycle_ns,
+        qp_failures=qp_failures,
+        q_start=setup.q_start.copy(),
+        targets=targets,
+        tool_positions=tool_positions,
+        q=q_log,
+        parts_ns={name: np.asarray(v) for name, v in parts.items() if v},
+    )
+
+
+def sim_throughput(scenario: Scenario, cycles: int) -> tuple[float, int]:
+    """Full ``simulate()`` cycles per second, setup and metrics excluded; (rate, cycles run)."""
+    marks: list[tuple[int, int]] = []
+    bar = tqdm(total=cycles, desc=f"{scenario.robot} simulate", leave=False, mininterval=0.5)
+
+    def progress(cycle: int, _total: int) -> None:
+        marks.append((cycle, time.perf_counter_ns()))
+        bar.update(cycle - bar.n)
+
+    try:
+        result = simulate(
+            scenario.with_overrides(duration_s=cycles * scenario.dt_s), None, progress
+        )
+    finally:
+        bar.close()
+    if len(marks) < 2:  # too short for two progress marks: fall back to the whole wall time
+        return result.metrics["cycles"] / result.metrics["wall_time_s"], result.metrics["cycles"]
+    (k0, t0), (k1, t1) = marks[0], marks[-1]
+    return (k1 - k0) / ((t1 - t0) * 1e-9), result.metrics["cycles"]
+
+
+# ----------------------------------------------------------------------------- pink
+
+
+@dataclass
+class PinkRun:
+    """Per-cycle ``solve_ik`` + update timings of one replay, and how well it tracked."""
+
+    solver: str
+    cycle_ns: np.ndarray
+    failures: int
+    max_tool_gap_m: float
+    label: str
+
+
+def run_pink(
+    scenario: Scenario,
+    loop: LoopRun,
+    solver: str,
+    label: str | None = None,
+    solver_options: dict[str, Any] | None = None,
+) -> PinkRun:
+    """Replay predforce's target sequence through ``pink.solve_ik`` (see module docstring).
+
+    A failed solve (pink raises) counts as a failure and leaves the configuration unchanged.
+    """
+    robot = load_robot(scenario.robot, base_pose=robot_base_pose(scenario))
+    model = robot.model  # our own copy: pink adds attributes to the model it is given
+    model.velocityLimit = robot.v_max.copy()
+    controller = ArmController(robot)  # only to read predforce's weights
+    dt_s = scenario.dt_s
+    frame_task = pink.tasks.FrameTask(
+        robot.tool_frame_name,
+        position_cost=math.sqrt(controller.frame_task.position_weight),
+        orientation_cost=math.sqrt(controller.frame_task.orientation_weight),
+    )
+    posture_task = pink.tasks.PostureTask(
+        cost=math.sqrt(controller.posture_task.weight),
+        gain=controller.posture_task.gain * dt_s,
+    )
+    posture_task.set_target(robot.q_home)
+    tasks = [frame_task, posture_task]
+    damping = controller.damping_task.weight
+    configuration = pink.Configuration(model, model.createData(), loop.q_start)
+    options = solver_options or {}
+    cycles = len(loop.targets)
+    cycle_ns = np.empty(cycles, dtype=np.int64)
+    failures = 0
+    max_gap_m = 0.0
+    clock = time.perf_counter_ns
+    name = label or solver
+    for k in tqdm(range(cycles), desc=f"{robot.name} pink {name}", leave=False, mininterval=0.5):
+        p_target, rotation_target = loop.targets[k]
+        frame_task.set_target(pin.SE3(rotation_target, p_target))
+        t0 = clock()
+        try:
+            v = pink.solve_ik(configuration, tasks, dt_s, solver=solver, damping=damping, **options)
+            configuration.integrate_inplace(v, dt_s)
+        except PinkError:
+            failures += 1
+        cycle_ns[k] = clock() - t0
+        p_tool = configuration.get_transform_frame_to_world(robot.tool_frame_name).translation
+        gap = float(np.linalg.norm(p_tool - loop.tool_positions[k]))
+        max_gap_m = max(max_gap_m, gap)
+    return PinkRun(solver, cycle_ns, failures, max_gap_m, name)
+
+
+def pink_solver_candidates(requested: Sequence[str] | None) -> list[str]:
+    """The qpsolvers back-ends to try with pink (all available, OSQP first)."""
+    available = list(qpsolvers.available_solvers)
+    names = [s for s in (requested or available) if s in available]
+    return sorted(names, key=lambda s: (s != "osqp", s))
+
+
+# ----------------------------------------------------------------------------- report
+
+
+def breakdown_table(robot: str, parts_ns: dict[str, np.ndarray]) -> list[str]:
+    """Markdown table of the per-part medians and means of one breakdown run."""
+    labels = {
+        "estimator": "tangent estimator update",
+        "predict": "tangent estimator predict (lead ahead)",
+        "orientation": "orientation follower (update + predict)",
+        "rule": "rest of rule (velocity, Pd, rate limits)",
+        "kinematics": "kinematics (joint Jacobians, tool placement, tool Jacobian)",
+        "build": "QP build (twist, H, c, bounds, checks)",
+        "solve": "QP solve (OSQP update + solve + clip)",
+        "integrate": "pin.integrate",
+    }
+    total_mean = sum(float(np.mean(v)) for v in parts_ns.values())
+    lines = [
+        f"### Where the time goes: {robot}, OSQP (separate run with per-part timers)",
+        "",
+        "| part | median us | mean us | share of mean |",
+        "|---|---|---|---|",
+    ]
+    for name, values in parts_ns.items():
+        mean_us = float(np.mean(values)) * 1e-3
+        lines.append(
+            f"| {labels[name]} | {_median_us(values):.1f} | {mean_us:.1f} | "
+            f"{100.0 * float(np.mean(values)) / total_mean:.0f} % |"
+        )
+    lines.append(f"| **sum** | | {total_mean * 1e-3:.1f} | 100 % |")
+    return lines
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    """Command-line options."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    parser.add_argument(
+        "--cycles", type=int, default=5000, help="timed control cycles per run (default 5000)"
+    )
+    parser.add_argument(
+        "--robots",
+        nargs="+",
+        choices=ROBOT_NAMES,
+        default=list(ROBOT_NAMES),
+        help="robots to benchmark (default: all)",
+    )
+    parser.add_argument(
+        "--pink-solvers",
+        nargs="+",
+        default=None,
+        help="qpsolvers back-ends to try with pink (default: every available one)",
+    )
+    parser.add_argument(
+        "--quick", action="store_true", help=f"smoke run: {QUICK_CYCLES} cycles per run"
+    )
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.cycles = QUICK_CYCLES
+    if args.cycles < 2:
+        parser.error(f"--cycles must be >= 2, got {args.cycles}")
+    return args
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run every measurement, print the tables and end with one JSON line."""
+    args = parse_args(argv)
+    print("# predforce controller benchmark")
+    print()
+    print(f"Scenario `{SCENARIO_NAME}` (robot overridden), {args.cycles} cycles per run.")
+    print()
+    print("## Machine")
+    print()
+    print("\n".join(machine_lines()))
+    print()
+    if PINK_IMPORT_ERROR is not None:
+        print(f"WARNING: {PINK_IMPORT_ERROR}", file=sys.stderr)
+        print(f"> {PINK_IMPORT_ERROR}")
+        print()
+        pink_solvers: list[str] = []
+    else:
+        pink_solvers = pink_solver_candidates(args.pink_solvers)
+        print(f"pink {pink.__version__}, qpsolvers available: {list(qpsolvers.available_solvers)}")
+        print()
+
+    base = load_scenario(SCENARIO_NAME)
+    summary: dict[str, dict[str, float | None]] = {}
+    rows: list[str] = []
+    pink_rows: list[str] = []
+    breakdown_lines: list[str] = []
+    notes: list[str] = []
+    for index, name in enumerate(tqdm(args.robots, desc="robots", leave=False)):
+        scenario = base.with_overrides(robot=name)
+        try:
+            loops = {
+                solver: run_closed_loop(scenario, solver, args.cycles, record=solver == "osqp")
+                for solver in PREDFORCE_SOLVERS
+            }
+            rate_per_s, sim_cycles = sim_throughput(scenario, args.cycles)
+            if index == 0:
+                parts = run_closed_loop(scenario, "osqp", args.cycles, breakdown=True).parts_ns
+                breakdown_lines = breakdown_table(name, parts)
+        except PredforceError as error:
+            notes.append(f"- {name}: skipped ({error})")
+            continue
+        for solver, loop in loops.items():
+            if loop.qp_failures:
+                notes.append(f"- {name} predforce {solver}: {loop.qp_failures} failed QP solves")
+        pink_runs: list[PinkRun] = []
+        for solver in pink_solvers:
+            try:
+                pink_runs.append(run_pink(scenario, loops["osqp"], solver))
+            except Exception as error:  # a back-end that cannot take this problem: report it
+                notes.append(f"- {name} pink {solver}: failed ({type(error).__name__}: {error})")
+        if "osqp" in pink_solvers:
+            pink_runs.append(
+                run_pink(
+                    scenario,
+                    loops["osqp"],
+                    "osqp",
+                    label="osqp-tight",
+                    solver_options=TIGHT_OSQP_OPTIONS,
+                )
+            )
+        ours = loops["osqp"].cycle_ns
+        ours_med = _median_us(ours)
+        pink_osqp = next((r for r in pink_runs if r.label == "osqp"), None)
+        plain = [r for r in pink_runs if r.label == r.solver]
+        fastest = min(plain, key=lambda r: _median_us(r.cycle_ns)) if plain else None
+        pink_osqp_med = _median_us(pink_osqp.cycle_ns) if pink_osqp else None
+        fastest_med = _median_us(fastest.cycle_ns) if fastest else None
+        daqp = loops["daqp"].cycle_ns
+        rows.append(
+            f"| {name} | {ours_med:.1f} / {_p99_us(ours):.1f} | "
+            f"{_median_us(daqp):.1f} / {_p99_us(daqp):.1f} | {_fmt(pink_osqp_med)} | "
+            + (f"{fastest_med:.1f} ({fastest.solver}) | " if fastest else "n/a | ")
+            + f"{_fmt(pink_osqp_med / ours_med if pink_osqp_med else None, 2)} | "
+            + f"{_fmt(fastest_med / ours_med if fastest_med else None, 2)} | "
+            + f"{rate_per_s:.0f} |"
+        )
+        for run in pink_runs:
+            pink_rows.append(
+                f"| {name} | {run.label} | {_median_us(run.cycle_ns):.1f} | "
+                f"{_p99_us(run.cycle_ns):.1f} | {run.max_tool_gap_m * 1e6:.3g} | {run.failures} |"
+            )
+        if sim_cycles < args.cycles:
+            notes.append(f"- {name}: simulate() stopped on completion after {sim_cycles} cycles")
+        summary[name] = {
+            "cycle_us_median": _round(ours_med),
+            "cycle_us_p99": _round(_p99_us(ours)),
+            "pink_osqp_us_median": _round(pink_osqp_med),
+            "pink_fastest_us_median": _round(fastest_med),
+            "sim_cycles_per_s": _round(rate_per_s, 0),
+        }
+
+    print("## Per-cycle controller time (median / p99, microseconds)")
+    print()
+    print(
+        "| robot | predforce osqp median/p99 us | predforce daqp median/p99 us | "
+        "pink+osqp median us | pink+fastest (name) median us | pink_osqp/predforce_osqp | "
+        "pink_fastest/predforce_osqp | sim cycles/s |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    print("\n".join(rows))
+    print()
+    print(
+        "predforce: estimator + rule + rate limit + ArmController.step (kinematics, QP build, "
+        "solve) + integrate. pink: solve_ik + integrate_inplace (integrate + FK). pink+osqp "
+        "uses qpsolvers' defaults; sim cycles/s is full simulate() (plant, logging included)."
+    )
+    print()
+    if pink_rows:
+        print("## pink, every solver (same replayed targets)")
+        print()
+        print("| robot | solver | median us | p99 us | max tool gap to predforce um | failures |")
+        print("|---|---|---|---|---|---|")
+        print("\n".join(pink_rows))
+        print()
+        print(
+            "osqp-tight: OSQP with predforce's tolerances (eps_abs = eps_rel = 1e-10). The tool "
+            "gap is the largest distance between pink's and predforce's tool positions over the "
+            "replay (both start from the same configuration and get the same targets)."
+        )
+        print()
+    if breakdown_lines:
+        print("\n".join(breakdown_lines))
+        print()
+        print(
+            "Not in the cycle: the force FK after integrate (pin.framesForwardKinematics), the "
+            "plant step, the delay lines and logging."
+        )
+        print()
+    if notes:
+        print("## Notes")
+        print()
+        print("\n".join(notes))
+        print()
+    print(json.dumps(summary))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
