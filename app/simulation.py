@@ -35,6 +35,7 @@ from predforce.control.modes import (
     ModelBasedGenerator,
     PredictiveForceGenerator,
 )
+from predforce.control.filtering import PointFilter
 from predforce.control.qp import ArmController, solve_ik
 from predforce.control.rule import RateLimit, step_toward, turn_toward
 from predforce.control.tangent import make_estimator
@@ -182,6 +183,7 @@ def simulate(
     max_step_m, max_turn_rad = rate.max_step_m(dt_s), rate.max_turn_rad(dt_s)
     delay_cycles = round(scenario.delay_s / dt_s)
     downlink, uplink = _DelayLine(delay_cycles), _DelayLine(delay_cycles)
+    point_filter = PointFilter(dt_s, scenario.measurement_noise_m)
 
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -207,7 +209,8 @@ def simulate(
             p_act = state.point
             rotation_grasp = state.rotation @ setup.grasp_rotation0
             p_meas = p_act + rng.normal(0.0, noise_m, 3) if noise_m > 0 else p_act
-            measurement = downlink.push(Measurement(t_s, p_meas, rotation_grasp))
+            t_meas, p_meas, rotation_meas = downlink.push((t_s, p_meas, rotation_grasp))
+            measurement = Measurement(t_meas, point_filter.update(p_meas), rotation_meas)
             target = generator.target(measurement)
             p_sent = step_toward(p_sent, target.p_target, max_step_m)
             rotation_sent = turn_toward(rotation_sent, target.rotation_target, max_turn_rad)

@@ -56,7 +56,8 @@ class CircleFitTangentEstimator(TangentEstimator):
     Args:
         initial_tangent: see :class:`TangentEstimator`.
         window_m: arc length of history fitted [m].
-        min_travel_m: chord needed for a valid estimate [m]; default ``window_m / 2``.
+        min_travel_m: chord needed for a valid estimate [m]; default ``window_m / 8``
+            (a circle needs less travel than a line fit; noise raises it to 4 sigma).
         min_straightness: chord / arc length of the window below which the samples are
             taken for noise around a point that does not move.
         max_residual_ratio: largest accepted residual per metre of chord.
@@ -80,7 +81,7 @@ class CircleFitTangentEstimator(TangentEstimator):
         flip_confirm_samples: int = 3,
     ) -> None:
         self.window_m = check_positive("window_m", window_m)
-        travel = self.window_m / 2.0 if min_travel_m is None else min_travel_m
+        travel = self.window_m / 8.0 if min_travel_m is None else min_travel_m
         self.min_travel_m = check_positive("min_travel_m", travel)
         self.min_straightness = check_positive("min_straightness", min_straightness)
         if self.min_straightness > 1.0:
