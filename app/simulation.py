@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from predforce.control.filtering import PointFilter
 from predforce.control.modes import (
     CommandGenerator,
     ForceAccommodationGenerator,
@@ -35,7 +36,6 @@ from predforce.control.modes import (
     ModelBasedGenerator,
     PredictiveForceGenerator,
 )
-from predforce.control.filtering import PointFilter
 from predforce.control.qp import ArmController, solve_ik
 from predforce.control.rule import RateLimit, step_toward, turn_toward
 from predforce.control.tangent import make_estimator

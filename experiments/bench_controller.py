@@ -5,7 +5,7 @@ What is measured, on each robot, on the default ``hinge-panel`` scenario (robot 
 1. **predforce cycle** [us]: the controller part of one closed-loop cycle, exactly as in
    :func:`predforce.simulation.simulate`: ``PredictiveForceGenerator.target`` (tangent
    estimator update + predictive-force rule + orientation follower), the command rate limit
-   (``step_toward`` + ``_turn_toward``), ``ArmController.step`` (kinematics + QP build + QP
+   (``step_toward`` + ``turn_toward``), ``ArmController.step`` (kinematics + QP build + QP
    solve) and ``pin.integrate``. The plant, the delay lines, the force FK and the logging
    are driven exactly as ``simulate`` does but are outside the timer. Timed with
    ``time.perf_counter_ns`` on every cycle of a real closed-loop run, with OSQP (default)
@@ -27,10 +27,15 @@ What is measured, on each robot, on the default ``hinge-panel`` scenario (robot 
    every call) and once more with predforce's tolerances (``eps_abs = eps_rel = 1e-10``).
    The largest tool-position gap between pink's and predforce's trajectories is printed to
    show both solve the same problem.
-4. **where the time goes** (first robot, OSQP): separate timers around the estimator
+4. **where the time goes** (panda, else the first robot; OSQP): separate timers around the estimator
    update and predict, the orientation follower, the rest of the rule and rate limits, the
    kinematics, the QP build, the QP solve and the integration (instance-level wrappers,
    in a separate run, so their small overhead does not touch the numbers above).
+
+The machine is shared and noisy, so every measurement is repeated ``--repeats`` times
+(default 3), interleaved (predforce OSQP, daqp, simulate, breakdown, pink, then again), and
+the repeat with the lowest median is reported: the loop is deterministic, so each repeat
+does the same work and background load can only add time.
 
 The printed tables are Markdown; the last line of output is one JSON object mapping each
 robot to its numbers (predforce with OSQP). pink is optional (``pip install '.[bench]'``);
@@ -63,7 +68,7 @@ from tqdm import tqdm
 
 from predforce.control.modes import Measurement
 from predforce.control.qp import ArmController
-from predforce.control.rule import RateLimit, step_toward
+from predforce.control.rule import RateLimit, step_toward, turn_toward
 from predforce.errors import PredforceError
 from predforce.robots.registry import ROBOT_NAMES, load_robot
 from predforce.robots.truss import TrussPlant
@@ -74,7 +79,6 @@ from predforce.simulation import (
     _DelayLine,
     _generator,
     _setup,
-    _turn_toward,
     robot_base_pose,
     simulate,
 )
@@ -209,7 +213,7 @@ def run_closed_loop(
 ) -> LoopRun:
     """Drive the closed loop of ``simulate`` for ``cycles`` cycles and time its controller part.
 
-    Timed per cycle: ``generator.target`` + ``step_toward`` + ``_turn_toward`` +
+    Timed per cycle: ``generator.target`` + ``step_toward`` + ``turn_toward`` +
     ``controller.step`` + ``pin.integrate``. With ``breakdown`` the estimator update, the
     kinematics and the QP solve are also timed separately through wrappers.
     """
@@ -284,7 +288,7 @@ def run_closed_loop(
         t0 = clock()
         target = generator.target(measurement)
         p_sent = step_toward(p_sent, target.p_target, max_step_m)
-        rotation_sent = _turn_toward(rotation_sent, target.rotation_target, max_turn_rad)
+        rotation_sent = turn_toward(rotation_sent, target.rotation_target, max_turn_rad)
         t1 = clock()
         p_received, rotation_received = uplink.push((p_sent, rotation_sent))
         t2 = clock()
@@ -426,6 +430,88 @@ def pink_solver_candidates(requested: Sequence[str] | None) -> list[str]:
     return sorted(names, key=lambda s: (s != "osqp", s))
 
 
+# ----------------------------------------------------------------------------- one robot
+
+
+@dataclass
+class RobotMeasurements:
+    """Best-of-repeats measurements of one robot (the repeat with the lowest median wins)."""
+
+    loops: dict[str, LoopRun]
+    sim_cycles_per_s: float
+    sim_cycles: int
+    pink_runs: list[PinkRun]
+    parts_ns: dict[str, np.ndarray]
+    notes: list[str]
+
+
+def _faster(best: Any, candidate: Any) -> Any:
+    """The run with the lower median cycle time (``best`` may be None)."""
+    if best is None or _median_us(candidate.cycle_ns) < _median_us(best.cycle_ns):
+        return candidate
+    return best
+
+
+def measure_robot(
+    scenario: Scenario,
+    cycles: int,
+    repeats: int,
+    pink_solvers: Sequence[str],
+    breakdown: bool,
+) -> RobotMeasurements:
+    """Every measurement of one robot, ``repeats`` times, interleaved, best median kept.
+
+    The loop is deterministic (seeded, noise-free scenario), so every repeat computes the same
+    cycles; background load only ever adds time, so the lowest median is the least disturbed.
+    """
+    loops: dict[str, LoopRun] = {}
+    recorded: LoopRun | None = None
+    best_rate, sim_cycles = 0.0, 0
+    pink_best: dict[str, PinkRun] = {}
+    failed_pink: dict[str, str] = {}
+    parts: dict[str, np.ndarray] = {}
+    pink_jobs: list[tuple[str, str, dict[str, Any] | None]] = [(s, s, None) for s in pink_solvers]
+    if "osqp" in pink_solvers:
+        pink_jobs.append(("osqp", "osqp-tight", TIGHT_OSQP_OPTIONS))
+    for _ in tqdm(range(repeats), desc=f"{scenario.robot} repeats", leave=False):
+        for solver in PREDFORCE_SOLVERS:
+            record = solver == "osqp" and recorded is None
+            loop = run_closed_loop(scenario, solver, cycles, record=record)
+            if record:
+                recorded = loop
+            loops[solver] = _faster(loops.get(solver), loop)
+        rate, sim_cycles = sim_throughput(scenario, cycles)
+        best_rate = max(best_rate, rate)
+        if breakdown:
+            run_parts = run_closed_loop(scenario, "osqp", cycles, breakdown=True).parts_ns
+            total = sum(float(np.mean(v)) for v in run_parts.values())
+            if not parts or total < sum(float(np.mean(v)) for v in parts.values()):
+                parts = run_parts
+        for solver, label, options in pink_jobs:
+            if label in failed_pink:
+                continue
+            try:
+                run = run_pink(scenario, recorded, solver, label=label, solver_options=options)
+            except Exception as error:  # a back-end that cannot take this problem: report it
+                failed_pink[label] = f"{type(error).__name__}: {error}"
+                continue
+            pink_best[label] = _faster(pink_best.get(label), run)
+    notes = [f"pink {label}: failed ({reason})" for label, reason in failed_pink.items()]
+    notes += [
+        f"predforce {solver}: {loop.qp_failures} failed QP solves"
+        for solver, loop in loops.items()
+        if loop.qp_failures
+    ]
+    return RobotMeasurements(
+        loops=loops,
+        sim_cycles_per_s=best_rate,
+        sim_cycles=sim_cycles,
+        pink_runs=[pink_best[label] for _, label, _ in pink_jobs if label in pink_best],
+        parts_ns=parts,
+        notes=notes,
+    )
+
+
 # ----------------------------------------------------------------------------- report
 
 
@@ -478,11 +564,22 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help="qpsolvers back-ends to try with pink (default: every available one)",
     )
     parser.add_argument(
-        "--quick", action="store_true", help=f"smoke run: {QUICK_CYCLES} cycles per run"
+        "--repeats",
+        type=int,
+        default=3,
+        help="repeat every measurement, keep the lowest median (default 3; noisy machines)",
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"smoke run: {QUICK_CYCLES} cycles per run, one repeat",
     )
     args = parser.parse_args(argv)
     if args.quick:
         args.cycles = QUICK_CYCLES
+        args.repeats = 1
+    if args.repeats < 1:
+        parser.error(f"--repeats must be >= 1, got {args.repeats}")
     if args.cycles < 2:
         parser.error(f"--cycles must be >= 2, got {args.cycles}")
     return args
@@ -493,7 +590,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     print("# predforce controller benchmark")
     print()
-    print(f"Scenario `{SCENARIO_NAME}` (robot overridden), {args.cycles} cycles per run.")
+    print(
+        f"Scenario `{SCENARIO_NAME}` (robot overridden), {args.cycles} cycles per run, "
+        f"{args.repeats} repeat(s) of every measurement interleaved; each figure is from the "
+        "repeat with the lowest median (sim cycles/s: the highest rate)."
+    )
     print()
     print("## Machine")
     print()
@@ -515,39 +616,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     pink_rows: list[str] = []
     breakdown_lines: list[str] = []
     notes: list[str] = []
-    for index, name in enumerate(tqdm(args.robots, desc="robots", leave=False)):
+    breakdown_robot = "panda" if "panda" in args.robots else args.robots[0]
+    for name in tqdm(args.robots, desc="robots", leave=False):
         scenario = base.with_overrides(robot=name)
         try:
-            loops = {
-                solver: run_closed_loop(scenario, solver, args.cycles, record=solver == "osqp")
-                for solver in PREDFORCE_SOLVERS
-            }
-            rate_per_s, sim_cycles = sim_throughput(scenario, args.cycles)
-            if index == 0:
-                parts = run_closed_loop(scenario, "osqp", args.cycles, breakdown=True).parts_ns
-                breakdown_lines = breakdown_table(name, parts)
+            measured = measure_robot(
+                scenario, args.cycles, args.repeats, pink_solvers, breakdown=name == breakdown_robot
+            )
         except PredforceError as error:
             notes.append(f"- {name}: skipped ({error})")
             continue
-        for solver, loop in loops.items():
-            if loop.qp_failures:
-                notes.append(f"- {name} predforce {solver}: {loop.qp_failures} failed QP solves")
-        pink_runs: list[PinkRun] = []
-        for solver in pink_solvers:
-            try:
-                pink_runs.append(run_pink(scenario, loops["osqp"], solver))
-            except Exception as error:  # a back-end that cannot take this problem: report it
-                notes.append(f"- {name} pink {solver}: failed ({type(error).__name__}: {error})")
-        if "osqp" in pink_solvers:
-            pink_runs.append(
-                run_pink(
-                    scenario,
-                    loops["osqp"],
-                    "osqp",
-                    label="osqp-tight",
-                    solver_options=TIGHT_OSQP_OPTIONS,
-                )
-            )
+        loops, pink_runs = measured.loops, measured.pink_runs
+        rate_per_s, sim_cycles = measured.sim_cycles_per_s, measured.sim_cycles
+        if measured.parts_ns:
+            breakdown_lines = breakdown_table(name, measured.parts_ns)
+        notes.extend(f"- {name} {note}" for note in measured.notes)
         ours = loops["osqp"].cycle_ns
         ours_med = _median_us(ours)
         pink_osqp = next((r for r in pink_runs if r.label == "osqp"), None)
