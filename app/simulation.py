@@ -125,7 +125,7 @@ def _generator(scenario: Scenario, setup: _Setup) -> CommandGenerator:
             estimator,
             scenario.target_force_n,
             scenario.stiffness_n_per_m,
-            lead_s=scenario.dt_s + 2.0 * scenario.delay_s,
+            lead_s=2.0 * scenario.delay_s,
             dt_s=scenario.dt_s,
         )
     if scenario.mode == "model-based":

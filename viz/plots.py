@@ -53,8 +53,14 @@ def plot_run(
 
     ax_3d = fig.add_subplot(1, 3, 3, projection="3d")
     ghost = path.points(np.linspace(0.0, path.length_m, 200))
-    ax_3d.plot(*ghost.T, color="#999999", lw=1, ls=":", label="true path")
-    ax_3d.plot(*p_act.T, color=PATH_COLOUR, lw=2, label="point of action")
+    ax_3d.plot(*p_act.T, color=PATH_COLOUR, lw=3, label="point of action")
+    ax_3d.plot(*ghost.T, color="#000000", lw=0.8, ls="--", label="true path")
+    ax_3d.scatter(*p_act[0], color=PATH_COLOUR, marker="o", s=20)
+    centre = 0.5 * (ghost.max(axis=0) + ghost.min(axis=0))
+    half = 0.5 * max(float(np.ptp(ghost, axis=0).max()), 1e-3)
+    for setter, c in zip((ax_3d.set_xlim, ax_3d.set_ylim, ax_3d.set_zlim), centre, strict=True):
+        setter(c - half, c + half)
+    ax_3d.set_box_aspect((1.0, 1.0, 1.0))
     ax_3d.set_xlabel("x [m]")
     ax_3d.set_ylabel("y [m]")
     ax_3d.set_zlabel("z [m]")

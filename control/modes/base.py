@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 
-@dataclass(frozen=True)
-class Measurement:
+class Measurement(NamedTuple):
     """What the command generator receives from the robot side.
 
     Attributes:
@@ -23,8 +22,7 @@ class Measurement:
     rotation_act: np.ndarray
 
 
-@dataclass(frozen=True)
-class CommandTarget:
+class CommandTarget(NamedTuple):
     """A command source's output for one cycle.
 
     Attributes:

@@ -18,7 +18,9 @@ class PredictiveForceGenerator(CommandGenerator):
     ``Pt'`` is Pt advanced by its estimated velocity over ``lead_s`` (the time until the
     command takes effect), and T is the estimator's tangent predicted the same distance
     ahead, so the force stays on the tangent while the point moves and the path turns.
-    The orientation target follows the measured grasp orientation (torque cancellation).
+    The orientation target follows the measured grasp orientation (torque cancellation),
+    predicted ``lead_s`` ahead. With no delay (``lead_s = 0``) this is exactly
+    ``Pd = Pt + |Fd| T / fp`` and the measured orientation.
     """
 
     name = "auto"
@@ -48,8 +50,21 @@ class PredictiveForceGenerator(CommandGenerator):
     def target(self, measurement: Measurement) -> CommandTarget:
         """Run the estimator and the rule on one measurement."""
         estimate = self.estimator.update(measurement.p_act)
-        self._points.append((measurement.t_s, measurement.p_act))
+        if self.lead_s == 0.0:
+            # No delay to bridge: aim from Pt itself (no prediction needed).
+            return CommandTarget(
+                target_command(
+                    measurement.p_act,
+                    estimate.tangent,
+                    self.target_force_n,
+                    self.stiffness_n_per_m,
+                ),
+                measurement.rotation_act,
+                estimate.tangent,
+                estimate.valid,
+            )
         self.orientation.update(measurement.rotation_act)
+        self._points.append((measurement.t_s, measurement.p_act))
         velocity = self._velocity()
         speed_m_per_s = max(0.0, float(velocity @ estimate.tangent))
         ahead_m = speed_m_per_s * self.lead_s
