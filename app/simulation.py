@@ -23,7 +23,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -62,6 +62,24 @@ class RunResult:
     true_path: ConstraintPath
     nominal_path: ConstraintPath
     wall_time_s: float
+
+
+class CycleState(NamedTuple):
+    """What one control cycle produced, handed to an observer (e.g. a live viewer).
+
+    Arrays are copies the observer may keep.
+    """
+
+    t_s: float
+    s_m: float
+    p_act: np.ndarray
+    p_cmd: np.ndarray
+    p_target: np.ndarray
+    force_n: np.ndarray
+    torque_n_m: np.ndarray
+    tangent: np.ndarray
+    q: np.ndarray
+    mode: str
 
 
 @dataclass
@@ -157,6 +175,7 @@ def simulate(
     scenario: Scenario,
     out_dir: Path | None = None,
     progress: Callable[[int, int], None] | None = None,
+    observer: Callable[[CycleState], None] | None = None,
 ) -> RunResult:
     """Run one scenario in closed loop; write log.csv and metrics.json to ``out_dir`` if given.
 
@@ -164,6 +183,8 @@ def simulate(
         scenario: a validated scenario.
         out_dir: folder for ``log.csv`` (streamed) and ``metrics.json`` (atomic).
         progress: called as ``progress(cycle, total_cycles)`` every 100 cycles.
+        observer: called every cycle with a :class:`CycleState` (keep it cheap: it runs
+            inside the control loop).
     """
     wall_start = time.perf_counter()
     setup = _setup(scenario)
@@ -237,6 +258,21 @@ def simulate(
             row[19 + nq] = state.latched
             row[20 + nq : 23 + nq] = torque
             log.append(scenario.mode, row)
+            if observer is not None:
+                observer(
+                    CycleState(
+                        t_s,
+                        state.s_m,
+                        p_act.copy(),
+                        p_cmd.copy(),
+                        target.p_target.copy(),
+                        force,
+                        torque,
+                        target.tangent.copy(),
+                        q.copy(),
+                        scenario.mode,
+                    )
+                )
             if progress is not None and k % 100 == 0:
                 progress(k, total_cycles)
             if scenario.stop_on_completion and state.s_m >= 0.99 * length_m:
