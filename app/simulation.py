@@ -223,6 +223,7 @@ def simulate(
     failure: BaseException | None = None
     row = np.empty(len(log.columns) - 1)
     nq = robot.nq
+    loop_start = time.perf_counter()
     try:
         for k in range(total_cycles):
             t_s = k * dt_s
@@ -282,6 +283,7 @@ def simulate(
         failure = error
         interrupted = f"{type(error).__name__}: {error}".rstrip(": ")
     finally:
+        loop_s = time.perf_counter() - loop_start
         log.close()
     metrics = _metrics(scenario, setup, log)
     metrics.update(
@@ -294,6 +296,7 @@ def simulate(
             "interrupted": interrupted is not None,
             "interrupt_reason": interrupted,
             "wall_time_s": time.perf_counter() - wall_start,
+            "loop_cycles_per_s": len(log) / loop_s if loop_s > 0 else None,
         }
     )
     if out_dir is not None:

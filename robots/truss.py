@@ -18,8 +18,7 @@ once ``Q`` exceeds it the latch releases and the same step moves normally.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -28,9 +27,8 @@ from predforce.errors import ConfigError
 from predforce.robots.paths.path import ConstraintPath, FloatArray, as_finite_float
 
 
-@dataclass(frozen=True)
-class PlantState:
-    """State of the plant after a step.
+class PlantState(NamedTuple):
+    """State of the plant after a step (immutable; a named tuple, cheap to make per cycle).
 
     Attributes:
         s_m: arc length of the point of action [m].
@@ -57,6 +55,10 @@ class PlantState:
 
 
 def _as_wrench_part(value: Any, field: str) -> FloatArray:
+    if type(value) is np.ndarray and value.shape == (3,) and value.dtype == np.float64:
+        if math.isfinite(value[0] + value[1] + value[2]):
+            return value
+        raise ConfigError(field, value, "must be finite (no NaN/inf)")
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -170,7 +172,7 @@ class TrussPlant:
         if dt <= 0.0:
             raise ConfigError("dt_s", dt_s, "must be > 0")
         s_old = self._s
-        T = self._path.tangent(s_old)
+        T = self._state.tangent  # the tangent at s_old, computed when the state was made
         w = self._path.angular_rate_per_m(s_old)
         Ft = float(F @ T)
         q_gen = Ft + float(tau @ w)

@@ -161,6 +161,7 @@ def test_random_targets_respect_limits(offset: list[float], name: str, with_rota
         assert robot.within_limits(q)
 
 
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # inf rotation
 def test_controller_bad_inputs() -> None:
     robot = ROBOTS["panda"]
     controller = ArmController(robot)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -135,7 +134,7 @@ def test_reset_and_frozen_state() -> None:
     assert plant.reset(9.0).s_m == pytest.approx(0.2)
     assert plant.reset(-1.0).s_m == 0.0
     assert isinstance(plant.state, PlantState)
-    with pytest.raises(dataclasses.FrozenInstanceError):
+    with pytest.raises(AttributeError):
         plant.state.s_m = 1.0  # type: ignore[misc]
 
 

@@ -127,8 +127,7 @@ class ArmController:
         self._regularisation_eye = np.eye(n) * self._regularisation
         self._sqrt_w = self.frame_task._sqrt_w[:, None].copy()
         self._sqrt_w_position_only = self.frame_task._sqrt_w_position_only[:, None].copy()
-        self._q_min = robot.q_min.copy()
-        self._q_max = robot.q_max.copy()
+        self._q_limits = np.stack((robot.q_min, robot.q_max))
         self._v_max = self.velocity_limit.v_max
         self._v_min = -self._v_max
         self._twist = np.zeros(6)
@@ -170,7 +169,7 @@ class ArmController:
             linear *= self.max_tool_speed_m_per_s / speed
         twist[:3] = linear
         if rotation_target_world is not None:
-            angular = pin.log3(rotation_target_world @ config.tool_rotation.T) * inv_dt
+            angular = pin.log3(rotation_target_world.dot(config.tool_rotation.T)) * inv_dt
             rate = math.sqrt(angular @ angular)
             if rate > self.max_tool_rate_rad_per_s:
                 angular *= self.max_tool_rate_rad_per_s / rate
@@ -190,12 +189,12 @@ class ArmController:
         # (0 * NaN is NaN, so zero weights do not hide it). H comes from J alone.
         if not math.isfinite(c @ c):
             self._raise_non_finite(q, p_target_world, rotation_target_world)
-        scale = self.configuration_limit.gain * inv_dt
-        lower = np.maximum((self._q_min - q) * scale, self._v_min)
-        np.minimum(lower, self._v_max, out=lower)
-        upper = np.minimum((self._q_max - q) * scale, self._v_max)
-        np.maximum(upper, self._v_min, out=upper)
-        return QPProblem(H, c, lower, upper)
+        # Both bounds at once: rows (lower, upper) = clip(g (q_lim - q) / dt, -v_max, v_max).
+        bounds = self._q_limits - q
+        bounds *= self.configuration_limit.gain * inv_dt
+        np.maximum(bounds, self._v_min, out=bounds)
+        np.minimum(bounds, self._v_max, out=bounds)
+        return QPProblem(H, c, bounds[0], bounds[1])
 
     def step(
         self,

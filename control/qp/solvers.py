@@ -29,8 +29,6 @@ from predforce.errors import ConfigError
 
 SOLVER_NAMES: tuple[str, ...] = ("osqp", "daqp", "quadprog")
 
-_OSQP_INFTY = 1e30
-
 
 class QPResult(NamedTuple):
     """Outcome of one QP solve.
@@ -158,8 +156,9 @@ class OsqpSolver(QPSolver):
 
     def _solve(self, problem: QPProblem) -> tuple[np.ndarray | None, str, bool]:
         Px = problem.H.take(self._triu_flat)
-        lower = np.maximum(problem.lower, -_OSQP_INFTY)
-        upper = np.minimum(problem.upper, _OSQP_INFTY)
+        # The controller's bounds are always finite (|v| <= v_max); OSQP reads anything
+        # beyond +-1e30 as unbounded, so other problems pass through unchanged.
+        lower, upper = problem.lower, problem.upper
         if self._prob is None:
             self._setup(Px, problem, lower, upper)
         elif self._fast is not None:

@@ -8,7 +8,6 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from predforce.control.tangent.base import (
-    DEFAULT_SAMPLE_SPACING_M,
     NOISE_TRAVEL_FACTOR,
     REJECTED,
     Fit,
@@ -23,6 +22,11 @@ from predforce.errors import ConfigError
 _RESIDUAL_FLOOR_M = 1e-7
 _MIN_CIRCLE_SAMPLES = 5
 
+
+CIRCLE_SAMPLE_SPACING_M = 1e-3
+"""Default sample spacing of the circle fit [m]: coarser than the line fits' because the
+circle's tangent is evaluated at the current point (no lag from the spacing), and each
+fit costs ~0.1 ms, so fewer fits halve the estimator's mean cost per cycle."""
 
 class CircleFitTangentEstimator(TangentEstimator):
     """Circle through the samples within the last ``window_m`` of arc length.
@@ -75,7 +79,7 @@ class CircleFitTangentEstimator(TangentEstimator):
         min_straightness: float = 0.5,
         max_residual_ratio: float = 0.25,
         curvature_significance: float = 3.0,
-        sample_spacing_m: float = DEFAULT_SAMPLE_SPACING_M,
+        sample_spacing_m: float = CIRCLE_SAMPLE_SPACING_M,
         noise_m: float = 0.0,
         max_turn_rad: float = math.pi / 2.0,
         flip_confirm_samples: int = 3,
