@@ -85,6 +85,36 @@ def check_positive(field: str, value: float, *, allow_zero: bool = False) -> flo
     return number
 
 
+class WindowGates(NamedTuple):
+    """Validated gates of a windowed fit (see :func:`travel_chord`)."""
+
+    window_m: float
+    min_travel_m: float
+    min_straightness: float
+    max_residual_ratio: float
+
+
+def window_gates(
+    window_m: float,
+    min_travel_m: float | None,
+    default_travel_fraction: float,
+    min_straightness: float,
+    max_residual_ratio: float,
+) -> WindowGates:
+    """Check the gates of a windowed estimator; ``min_travel_m`` defaults to a window fraction."""
+    window = check_positive("window_m", window_m)
+    travel = window * default_travel_fraction if min_travel_m is None else min_travel_m
+    straightness = check_positive("min_straightness", min_straightness)
+    if straightness > 1.0:
+        raise ConfigError("min_straightness", min_straightness, "must be <= 1")
+    return WindowGates(
+        window,
+        check_positive("min_travel_m", travel),
+        straightness,
+        check_positive("max_residual_ratio", max_residual_ratio),
+    )
+
+
 def as_vector3(field: str, value: ArrayLike) -> np.ndarray:
     """Return ``value`` as a finite float64 array of shape (3,), or raise ConfigError."""
     try:

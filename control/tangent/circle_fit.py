@@ -15,9 +15,9 @@ from predforce.control.tangent.base import (
     check_positive,
     line_fit,
     travel_chord,
+    window_gates,
     window_start,
 )
-from predforce.errors import ConfigError
 
 _RESIDUAL_FLOOR_M = 1e-7
 _MIN_CIRCLE_SAMPLES = 5
@@ -27,6 +27,7 @@ CIRCLE_SAMPLE_SPACING_M = 1e-3
 """Default sample spacing of the circle fit [m]: coarser than the line fits' because the
 circle's tangent is evaluated at the current point (no lag from the spacing), and each
 fit costs ~0.1 ms, so fewer fits halve the estimator's mean cost per cycle."""
+
 
 class CircleFitTangentEstimator(TangentEstimator):
     """Circle through the samples within the last ``window_m`` of arc length.
@@ -84,13 +85,12 @@ class CircleFitTangentEstimator(TangentEstimator):
         max_turn_rad: float = math.pi / 2.0,
         flip_confirm_samples: int = 3,
     ) -> None:
-        self.window_m = check_positive("window_m", window_m)
-        travel = self.window_m / 8.0 if min_travel_m is None else min_travel_m
-        self.min_travel_m = check_positive("min_travel_m", travel)
-        self.min_straightness = check_positive("min_straightness", min_straightness)
-        if self.min_straightness > 1.0:
-            raise ConfigError("min_straightness", min_straightness, "must be <= 1")
-        self.max_residual_ratio = check_positive("max_residual_ratio", max_residual_ratio)
+        (
+            self.window_m,
+            self.min_travel_m,
+            self.min_straightness,
+            self.max_residual_ratio,
+        ) = window_gates(window_m, min_travel_m, 1.0 / 8.0, min_straightness, max_residual_ratio)
         self.curvature_significance = check_positive(
             "curvature_significance", curvature_significance, allow_zero=True
         )

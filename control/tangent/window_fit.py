@@ -13,12 +13,11 @@ from predforce.control.tangent.base import (
     REJECTED,
     Fit,
     TangentEstimator,
-    check_positive,
     line_fit,
     travel_chord,
+    window_gates,
     window_start,
 )
-from predforce.errors import ConfigError
 
 
 class WindowFitTangentEstimator(TangentEstimator):
@@ -61,13 +60,12 @@ class WindowFitTangentEstimator(TangentEstimator):
         max_turn_rad: float = math.pi / 2.0,
         flip_confirm_samples: int = 3,
     ) -> None:
-        self.window_m = check_positive("window_m", window_m)
-        travel = self.window_m / 2.0 if min_travel_m is None else min_travel_m
-        self.min_travel_m = check_positive("min_travel_m", travel)
-        self.min_straightness = check_positive("min_straightness", min_straightness)
-        if self.min_straightness > 1.0:
-            raise ConfigError("min_straightness", min_straightness, "must be <= 1")
-        self.max_residual_ratio = check_positive("max_residual_ratio", max_residual_ratio)
+        (
+            self.window_m,
+            self.min_travel_m,
+            self.min_straightness,
+            self.max_residual_ratio,
+        ) = window_gates(window_m, min_travel_m, 1.0 / 2.0, min_straightness, max_residual_ratio)
         super().__init__(
             initial_tangent,
             sample_spacing_m=sample_spacing_m,
