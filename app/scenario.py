@@ -17,6 +17,8 @@ from typing import Any
 import yaml
 
 from predforce.errors import ConfigError
+from predforce.robots.paths import path_from_spec
+from predforce.robots.registry import ROBOT_NAMES
 
 MODES = ("auto", "model-based", "force-accommodation")
 ESTIMATORS = ("displacement", "window", "circle")
@@ -167,6 +169,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         raise ConfigError("path", None, "a scenario needs a path")
     if not isinstance(data["path"], Mapping):
         raise ConfigError("path", data["path"], "must be a mapping with a 'type'")
+    path_from_spec(data["path"])  # validates every path field now, not mid-run
     kwargs: dict[str, Any] = {"path": dict(data["path"])}
     for name, (lo, hi, excl) in _SIMPLE_NUMBERS.items():
         if name in data:
@@ -179,6 +182,8 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     if "robot" in data:
         if not isinstance(data["robot"], str):
             raise ConfigError("robot", data["robot"], "must be a robot name (a string)")
+        if data["robot"] not in ROBOT_NAMES:
+            raise ConfigError("robot", data["robot"], f"valid robots: {', '.join(ROBOT_NAMES)}")
         kwargs["robot"] = data["robot"]
     if "mode" in data:
         kwargs["mode"] = _choice(data["mode"], "mode", MODES)

@@ -105,3 +105,37 @@ def test_round_trip_and_overrides() -> None:
     assert (changed.mode, changed.robot, changed.delay_s, changed.seed) == ("auto", "ur5", 0.5, 0)
     with pytest.raises(ConfigError, match="delay_s"):
         scenario.with_overrides(delay_s=-2.0)
+
+
+@pytest.mark.parametrize(
+    ("path", "field"),
+    [
+        ({"type": "teleport", "points": [[0, 0, 0], [1, 0, 0]]}, "path.type"),
+        ({"type": "polyline", "points": [[0.4, 0, 0.3], [float("nan"), 0, 0.3]]}, "path.points[1]"),
+        ({"type": "polyline", "points": [[0.4, 0, 0.3], [0.4, 0, 0.3]]}, "path.points"),
+        (
+            {"type": "slide", "start": [0.4, 0, 0.3], "direction": [0, 0, 0], "length_m": 0.2},
+            "path.direction",
+        ),
+        (
+            {
+                "type": "hinge",
+                "axis_point": [0, 0, 0],
+                "axis_direction": [0, 0, 1],
+                "start_point": [0, 0, 0.5],
+                "sweep_deg": 90,
+            },
+            "path",
+        ),
+    ],
+)
+def test_bad_paths_are_rejected_at_load(path: dict, field: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        scenario_from_dict({"path": path})
+    assert info.value.field.startswith(field)
+
+
+def test_unknown_robot_lists_the_valid_ones() -> None:
+    with pytest.raises(ConfigError, match="panda, ur5, ur10, xarm7") as info:
+        scenario_from_dict({"path": PATH, "robot": "r2d2"})
+    assert info.value.field == "robot"
