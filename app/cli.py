@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -101,9 +102,15 @@ def format_summary(metrics: dict) -> str:
     return "\n".join(lines)
 
 
+def _terminate(signum: int, _frame: object) -> None:
+    """SIGTERM ends a run like Ctrl-C does: the log is closed and metrics.json written."""
+    raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``predforce`` console script."""
     args = _parser().parse_args(argv)
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         if args.command == "scenarios":
             return _cmd_scenarios()

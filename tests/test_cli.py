@@ -115,3 +115,34 @@ def test_bad_cli_input_is_a_clear_error(
     err = capsys.readouterr().err
     assert message in err
     assert "Traceback" not in err
+
+
+def test_terminated_run_leaves_a_readable_log_and_says_why(tmp_path: Path) -> None:
+    import signal
+    import time
+
+    process = subprocess.Popen(
+        [sys.executable, "-m", "predforce.cli", "run", "--out", str(tmp_path), "--quiet"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        log = tmp_path / "log.csv"
+        while time.monotonic() < deadline:  # wait for the first flushed chunk of rows
+            if log.is_file() and len(log.read_text().splitlines()) > 1000:
+                break
+            time.sleep(0.05)
+        process.send_signal(signal.SIGTERM)
+        _, err = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == 130, err
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["interrupted"] is True
+    assert "SIGTERM" in metrics["interrupt_reason"]
+    _, values, _ = read_log_csv(log)
+    assert len(values["t"]) == metrics["cycles"]
+    assert metrics["cycles"] > 1000
+    assert not any(np.isnan(v).any() for v in values.values())
