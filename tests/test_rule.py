@@ -55,8 +55,10 @@ def test_target_gives_the_wanted_force_along_and_none_across(
     tangent = _unit(raw_tangent)
     p_target = target_command(p_act, tangent, force, stiffness)
     split = decompose(p_target - p_act, tangent)
-    assert stiffness * split.along_m == pytest.approx(force, rel=1e-9)
-    assert stiffness * np.linalg.norm(split.d_cross) <= 1e-6 * force
+    # Pd - Pt cancels digits: the error is a few ulps of |Pt|, times the stiffness.
+    rounding_n = stiffness * 1e-14 * (1.0 + np.linalg.norm(p_act))
+    assert stiffness * split.along_m == pytest.approx(force, rel=1e-9, abs=rounding_n)
+    assert stiffness * np.linalg.norm(split.d_cross) <= 1e-9 * force + rounding_n
 
 
 @settings(max_examples=200, deadline=None)
