@@ -21,11 +21,23 @@ EXTRA_COLUMNS = (
     "tangent_valid", "qp_ok", "latched",
     "torque_x", "torque_y", "torque_z",
 )  # fmt: skip
+ASSIST_COLUMNS = (
+    "t_meas", "dm_x", "dm_y", "dm_z",
+    "cue_cancel_x", "cue_cancel_y", "cue_cancel_z", "cue_cancel_ok",
+    "cue_drive_x", "cue_drive_y", "cue_drive_z", "cue_drive_amount", "cue_drive_ok",
+    "cue_torque_x", "cue_torque_y", "cue_torque_z", "cue_torque_ok",
+    "defl_x", "defl_y", "defl_z", "defl_rx", "defl_ry", "defl_rz", "device_ok",
+)  # fmt: skip
+"""The assist (predforce.control.assist), after the extras: ``t_meas`` and ``dm_*`` are the
+telemetry time and D paired with the Pc in force then [m]; ``cue_cancel_*`` the cancel
+motion and ``cue_torque_*`` the torque-cancel rotation in the device frame; ``cue_drive_*``
+the drive direction (unit, device frame) and its signed amount [m]; ``*_ok`` the satisfied
+flags; ``defl_*`` the device deflections; ``device_ok`` 0 on a cycle with a device event."""
 
 
 def log_columns(nq: int) -> tuple[str, ...]:
     """Column names: the contract's columns, then q0..q{nq-1}, then predforce's extras."""
-    return BASE_COLUMNS + tuple(f"q{i}" for i in range(nq)) + EXTRA_COLUMNS
+    return BASE_COLUMNS + tuple(f"q{i}" for i in range(nq)) + EXTRA_COLUMNS + ASSIST_COLUMNS
 
 
 class RunLog:

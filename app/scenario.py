@@ -20,7 +20,9 @@ from predforce.errors import ConfigError
 from predforce.robots.paths import path_from_spec
 from predforce.robots.registry import ROBOT_NAMES
 
-MODES = ("auto", "model-based", "force-accommodation")
+MODES = ("auto", "model-based", "force-accommodation", "manual")
+OPERATORS = ("assisted", "unassisted", "gamepad", "keyboard", "spacemouse")
+PLACEMENTS = ("ground", "onboard")
 ESTIMATORS = ("displacement", "window", "circle")
 SOLVERS = ("osqp", "daqp", "quadprog")
 DEFAULT_SCENARIO = "hinge-panel"
@@ -78,6 +80,16 @@ class Scenario:
     initial_tangent: tuple[float, float, float] | None = None
     model_error: ModelError = field(default_factory=ModelError)
     stop_on_completion: bool = True
+    operator: str = "assisted"
+    device_rotation_deg: float = 0.0
+    device_rotation_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    device_rotation_rate_deg_per_s: float = 0.0
+    manual_max_speed_m_per_s: float = 0.1
+    assist_tolerance_ratio: float = 0.1
+    delay_jitter_s: float = 0.0
+    packet_loss: float = 0.0
+    delay_compensation: bool = True
+    generator_placement: str = "ground"
 
     def with_overrides(self, **overrides: Any) -> Scenario:
         """A copy with some fields replaced (``None`` values are ignored), re-validated."""
@@ -102,6 +114,12 @@ _SIMPLE_NUMBERS: dict[str, tuple[float, float, bool]] = {
     "measurement_noise_m": (0.0, 0.05, False),
     "max_command_speed_m_per_s": (0.0, 10.0, True),
     "max_command_rate_rad_per_s": (0.0, 100.0, True),
+    "device_rotation_deg": (-360.0, 360.0, False),
+    "device_rotation_rate_deg_per_s": (-360.0, 360.0, False),
+    "manual_max_speed_m_per_s": (0.0, 10.0, True),
+    "assist_tolerance_ratio": (0.0, 10.0, True),
+    "delay_jitter_s": (0.0, 60.0, False),
+    "packet_loss": (0.0, 0.9, False),
 }
 
 
@@ -203,12 +221,24 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ConfigError("seed", seed, "must be an integer >= 0")
         kwargs["seed"] = seed
-    if "stop_on_completion" in data:
-        if not isinstance(data["stop_on_completion"], bool):
+    for name in ("stop_on_completion", "delay_compensation"):
+        if name in data:
+            if not isinstance(data[name], bool):
+                raise ConfigError(name, data[name], "must be true or false")
+            kwargs[name] = data[name]
+    if "operator" in data:
+        kwargs["operator"] = _choice(data["operator"], "operator", OPERATORS)
+    if "generator_placement" in data:
+        kwargs["generator_placement"] = _choice(
+            data["generator_placement"], "generator_placement", PLACEMENTS
+        )
+    if "device_rotation_axis" in data:
+        axis = _vector3(data["device_rotation_axis"], "device_rotation_axis")
+        if math.hypot(*axis) < 1e-9:
             raise ConfigError(
-                "stop_on_completion", data["stop_on_completion"], "must be true or false"
+                "device_rotation_axis", data["device_rotation_axis"], "must not be zero"
             )
-        kwargs["stop_on_completion"] = data["stop_on_completion"]
+        kwargs["device_rotation_axis"] = axis
     base = data.get("robot_base")
     if base is not None:
         if not isinstance(base, Mapping) or not set(base) <= {"position_m", "rpy_deg"}:
@@ -245,7 +275,12 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         **asdict(scenario.model_error),
         "offset_m": list(scenario.model_error.offset_m),
     }
-    for key in ("robot_base_position_m", "robot_base_rpy_deg", "initial_tangent"):
+    for key in (
+        "robot_base_position_m",
+        "robot_base_rpy_deg",
+        "initial_tangent",
+        "device_rotation_axis",
+    ):
         if data[key] is not None:
             data[key] = list(data[key])
     data["estimator_params"] = dict(scenario.estimator_params)

@@ -3,10 +3,13 @@
 One control cycle of length ``dt_s``, at time ``t = k dt_s``:
 
 1. the truss plant gives the point of action Pt (and the grasp orientation); the
-   measurement adds seeded noise and crosses the downlink (``delay_s`` late);
-2. the mode's command source computes the target command Pd from that measurement;
+   measurement adds seeded noise and, stamped with the command in force, crosses the
+   downlink (``delay_s`` late, plus jitter and loss: :class:`~predforce.control.delay.Link`);
+2. the ground station pairs it with the Pc in force then and computes the assist marks;
+   the mode's command source computes the target command Pd (manual: the operator or
+   device drives Pc by rate control; auto on board: from the undelayed measurement);
 3. the command moves from the last command toward Pd, rate-limited, and crosses the
-   uplink (``delay_s`` late);
+   uplink (``delay_s`` late; not at all for the on-board generator);
 4. the joint-velocity QP moves the arm toward the received command; q integrates and the
    tool position FK(q) is the command position Pc in force;
 5. the applied force F = fp (Pc - Pt) and the torque k_rot log(R_tool R_grasp^T) are
@@ -28,17 +31,23 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from predforce.control.assist import AssistCues, AssistStation, DeviceMapping, StationView
+from predforce.control.delay import CommandHistory, Link, SentCommand, Telemetry
+from predforce.control.devices.base import InputSource
 from predforce.control.filtering import PointFilter
 from predforce.control.modes import (
     CommandGenerator,
+    CommandTarget,
     ForceAccommodationGenerator,
     Measurement,
     ModelBasedGenerator,
     PredictiveForceGenerator,
 )
+from predforce.control.modes.manual import RateControl
+from predforce.control.operators import AssistedOperator, OperatorParams, UnassistedOperator
 from predforce.control.qp import ArmController, solve_ik
 from predforce.control.rule import RateLimit, step_toward, turn_toward
-from predforce.control.tangent import make_estimator
+from predforce.control.tangent import TangentEstimator, make_estimator
 from predforce.errors import ConfigError, UnreachableError
 from predforce.metrics import compute_metrics
 from predforce.robots.model_error import perturb_path_spec
@@ -49,6 +58,8 @@ from predforce.runlog import RunLog
 from predforce.scenario import Scenario, scenario_to_dict
 
 REACH_CHECK_SAMPLES = 9
+TORQUE_TOLERANCE_ARM_M = 0.1
+"""Torque tolerance of the assist = force tolerance times this lever arm [m]."""
 
 
 @dataclass
@@ -80,6 +91,12 @@ class CycleState(NamedTuple):
     tangent: np.ndarray
     q: np.ndarray
     mode: str
+    cues: AssistCues | None = None
+    """The assist marks (device frame) the ground station showed this cycle."""
+    deflection: np.ndarray | None = None
+    """The device deflections (6,) in manual mode, else None."""
+    device_to_command: np.ndarray | None = None
+    """The device -> command mapping R_dc (3x3) the marks were expressed with."""
 
 
 @dataclass
@@ -129,21 +146,37 @@ def _setup(scenario: Scenario) -> _Setup:
     return _Setup(robot, nominal, true_path, q_start, grasp_rotation0)
 
 
-def _generator(scenario: Scenario, setup: _Setup) -> CommandGenerator:
+def _initial_tangent(scenario: Scenario, setup: _Setup) -> np.ndarray:
     initial_tangent = (
         np.asarray(scenario.initial_tangent, float)
         if scenario.initial_tangent is not None
         else setup.nominal_path.tangent(0.0)
     )
-    initial_tangent = initial_tangent / np.linalg.norm(initial_tangent)
+    return initial_tangent / np.linalg.norm(initial_tangent)
+
+
+def _estimator(scenario: Scenario, setup: _Setup) -> TangentEstimator:
+    params = {"noise_m": scenario.measurement_noise_m, **scenario.estimator_params}
+    return make_estimator(
+        scenario.estimator, initial_tangent=_initial_tangent(scenario, setup), **params
+    )
+
+
+def _generator(scenario: Scenario, setup: _Setup) -> CommandGenerator | None:
+    """The automatic or baseline source (None in manual mode).
+
+    The automatic generator aims from the measurement it gets (lead 0): on board that is
+    the undelayed Pt; on the ground with compensation the station's prediction replaces it.
+    """
+    initial_tangent = _initial_tangent(scenario, setup)
+    if scenario.mode == "manual":
+        return None
     if scenario.mode == "auto":
-        params = {"noise_m": scenario.measurement_noise_m, **scenario.estimator_params}
-        estimator = make_estimator(scenario.estimator, initial_tangent=initial_tangent, **params)
         return PredictiveForceGenerator(
-            estimator,
+            _estimator(scenario, setup),
             scenario.target_force_n,
             scenario.stiffness_n_per_m,
-            lead_s=2.0 * scenario.delay_s,
+            lead_s=0.0,
             dt_s=scenario.dt_s,
         )
     if scenario.mode == "model-based":
@@ -158,6 +191,49 @@ def _generator(scenario: Scenario, setup: _Setup) -> CommandGenerator:
             scenario.target_force_n * initial_tangent, scenario.stiffness_n_per_m
         )
     raise ConfigError("mode", scenario.mode, "not a mode of this runner")
+
+
+def device_mapping(scenario: Scenario) -> DeviceMapping:
+    """The device -> command mapping of the scenario (view-device misalignment)."""
+    return DeviceMapping(
+        np.asarray(scenario.device_rotation_axis, float),
+        math.radians(scenario.device_rotation_deg),
+        math.radians(scenario.device_rotation_rate_deg_per_s),
+    )
+
+
+def make_source(scenario: Scenario, rng: np.random.Generator) -> InputSource:
+    """The manual input source named by ``scenario.operator``.
+
+    Raises:
+        DeviceUnavailableError: a real device (or its library) is missing.
+    """
+    rate = scenario.max_command_rate_rad_per_s
+    if scenario.operator in ("assisted", "unassisted"):
+        params = OperatorParams()
+        if scenario.operator == "assisted":
+            return AssistedOperator(
+                params,
+                scenario.dt_s,
+                scenario.manual_max_speed_m_per_s,
+                rate,
+                rng,
+                2.0 * scenario.delay_s,
+            )
+        return UnassistedOperator(
+            params,
+            scenario.dt_s,
+            scenario.manual_max_speed_m_per_s,
+            rate,
+            rng,
+            np.asarray(scenario.device_rotation_axis, float),
+            math.radians(scenario.device_rotation_deg),
+            scenario.target_force_n / scenario.stiffness_n_per_m,
+            2.0 * scenario.delay_s,
+        )
+    from predforce.control.devices import open_device
+
+    return open_device(scenario.operator)
 
 
 class _DelayLine:
@@ -176,6 +252,7 @@ def simulate(
     out_dir: Path | None = None,
     progress: Callable[[int, int], None] | None = None,
     observer: Callable[[CycleState], None] | None = None,
+    source: InputSource | None = None,
 ) -> RunResult:
     """Run one scenario in closed loop; write log.csv and metrics.json to ``out_dir`` if given.
 
@@ -185,6 +262,8 @@ def simulate(
         progress: called as ``progress(cycle, total_cycles)`` every 100 cycles.
         observer: called every cycle with a :class:`CycleState` (keep it cheap: it runs
             inside the control loop).
+        source: the manual input source (default: from ``scenario.operator``); a live
+            source (a person) paces the loop to the wall clock.
     """
     wall_start = time.perf_counter()
     setup = _setup(scenario)
@@ -192,7 +271,16 @@ def simulate(
     dt_s = scenario.dt_s
     total_cycles = math.floor(scenario.duration_s / dt_s + 1e-9)
     rng = np.random.default_rng(scenario.seed)
+    link_rng = np.random.default_rng([scenario.seed, 1])
     generator = _generator(scenario, setup)
+    manual = scenario.mode == "manual"
+    onboard = scenario.generator_placement == "onboard" and generator is not None
+    if manual and source is None:
+        source = make_source(scenario, np.random.default_rng([scenario.seed, 2]))
+    rate_control = RateControl(
+        min(scenario.manual_max_speed_m_per_s, scenario.max_command_speed_m_per_s),
+        scenario.max_command_rate_rad_per_s,
+    )
     controller = ArmController(robot, solver=scenario.solver)
     plant = TrussPlant(
         true_path,
@@ -202,8 +290,6 @@ def simulate(
     )
     rate = RateLimit(scenario.max_command_speed_m_per_s, scenario.max_command_rate_rad_per_s)
     max_step_m, max_turn_rad = rate.max_step_m(dt_s), rate.max_turn_rad(dt_s)
-    delay_cycles = round(scenario.delay_s / dt_s)
-    downlink, uplink = _DelayLine(delay_cycles), _DelayLine(delay_cycles)
     point_filter = PointFilter(dt_s, scenario.measurement_noise_m)
 
     if out_dir is not None:
@@ -218,26 +304,95 @@ def simulate(
     k_rot = scenario.rotational_stiffness_n_m_per_rad
     noise_m = scenario.measurement_noise_m
     length_m = true_path.length_m
+    delay_s = scenario.delay_s
+    history = CommandHistory(4.0 * (delay_s + scenario.delay_jitter_s) + 1.0)
+    received = SentCommand(-dt_s, p_sent.copy(), rotation_sent.copy())
+    history.append(received)
+    first = plant.state
+    link_options: dict[str, Any] = {
+        "jitter_s": scenario.delay_jitter_s,
+        "loss": scenario.packet_loss,
+        "rng": link_rng,
+    }
+    downlink = Link(
+        delay_s,
+        Telemetry(0.0, first.point, first.rotation @ setup.grasp_rotation0, received.stamp_s),
+        **link_options,
+    )
+    uplink = Link(delay_s, received, **link_options)
+    station = AssistStation(
+        _estimator(scenario, setup),
+        device_mapping(scenario),
+        history,
+        target_force_n=scenario.target_force_n,
+        stiffness_n_per_m=stiffness,
+        rotational_stiffness_n_m_per_rad=k_rot,
+        uplink_delay_s=delay_s,
+        compensate=scenario.delay_compensation,
+        force_tolerance_n=scenario.assist_tolerance_ratio * scenario.target_force_n,
+        torque_tolerance_n_m=scenario.assist_tolerance_ratio
+        * TORQUE_TOLERANCE_ARM_M
+        * scenario.target_force_n,
+    )
+    station_target = (
+        scenario.mode == "auto" and not onboard and scenario.delay_compensation and delay_s > 0
+    )
     qp_failures = 0
+    events: list[str] = []
     interrupted: str | None = None
     failure: BaseException | None = None
     row = np.empty(len(log.columns) - 1)
     nq = robot.nq
+    a0 = 23 + nq  # first assist column
+    deflection = np.zeros(6)
     loop_start = time.perf_counter()
+    pace = source is not None and source.live
     try:
         for k in range(total_cycles):
             t_s = k * dt_s
+            if pace:
+                lag_s = loop_start + t_s - time.perf_counter()
+                if lag_s > 0:
+                    time.sleep(lag_s)
             state = plant.state
             p_act = state.point
             rotation_grasp = state.rotation @ setup.grasp_rotation0
             p_meas = p_act + rng.normal(0.0, noise_m, 3) if noise_m > 0 else p_act
-            t_meas, p_meas, rotation_meas = downlink.push((t_s, p_meas, rotation_grasp))
-            measurement = Measurement(t_meas, point_filter.update(p_meas), rotation_meas)
-            target = generator.target(measurement)
+            p_meas = point_filter.update(p_meas)
+            downlink.send(t_s, Telemetry(t_s, p_meas, rotation_grasp, received.stamp_s))
+            telemetry = downlink.receive(t_s)
+            view = station.update(t_s, telemetry)
+            device_ok = True
+            if source is not None:
+                reading = source.read_input(t_s, view)
+                if reading.event is not None:
+                    device_ok = False
+                    events.append(f"t={t_s:.3f} s: {reading.event}")
+                deflection = reading.deflection
+                p_manual, rotation_manual = rate_control.step(
+                    p_sent, rotation_sent, reading, view.device_to_command, dt_s
+                )
+                target = CommandTarget(p_manual, rotation_manual, view.tangent, view.tangent_valid)
+            elif station_target:
+                target = CommandTarget(
+                    view.target_command(p_sent, scenario.target_force_n, stiffness),
+                    telemetry.rotation_act,
+                    view.tangent,
+                    view.tangent_valid,
+                )
+            else:
+                measured = (t_s, p_meas, rotation_grasp) if onboard else telemetry[:3]
+                target = generator.target(Measurement(*measured))
             p_sent = step_toward(p_sent, target.p_target, max_step_m)
             rotation_sent = turn_toward(rotation_sent, target.rotation_target, max_turn_rad)
-            p_received, rotation_received = uplink.push((p_sent, rotation_sent))
-            result = controller.step(q, p_received, rotation_received, dt_s)
+            sent = SentCommand(t_s, p_sent, rotation_sent)
+            history.append(sent)
+            if onboard:
+                received = sent
+            else:
+                uplink.send(t_s, sent)
+                received = uplink.receive(t_s)
+            result = controller.step(q, received.p_cmd, received.rotation_cmd, dt_s)
             if not result.success:
                 qp_failures += 1
             q = pin.integrate(model, q, result.v * dt_s)
@@ -257,7 +412,8 @@ def simulate(
             row[17 + nq] = target.tangent_valid
             row[18 + nq] = result.success
             row[19 + nq] = state.latched
-            row[20 + nq : 23 + nq] = torque
+            row[20 + nq : a0] = torque
+            _assist_row(row, a0, view, deflection, device_ok)
             log.append(scenario.mode, row)
             if observer is not None:
                 observer(
@@ -272,6 +428,9 @@ def simulate(
                         target.tangent.copy(),
                         q.copy(),
                         scenario.mode,
+                        view.cues,
+                        deflection.copy() if manual else None,
+                        view.device_to_command,
                     )
                 )
             if progress is not None and k % 100 == 0:
@@ -285,6 +444,8 @@ def simulate(
     finally:
         loop_s = time.perf_counter() - loop_start
         log.close()
+        if source is not None:
+            source.close()
     metrics = _metrics(scenario, setup, log)
     metrics.update(
         {
@@ -297,6 +458,10 @@ def simulate(
             "interrupt_reason": interrupted,
             "wall_time_s": time.perf_counter() - wall_start,
             "loop_cycles_per_s": len(log) / loop_s if loop_s > 0 else None,
+            "operator": scenario.operator if manual else None,
+            "packets_lost": downlink.lost + uplink.lost,
+            "device_events": len(events),
+            "events": events[:100],
         }
     )
     if out_dir is not None:
@@ -308,6 +473,24 @@ def simulate(
     if failure is not None:
         raise failure
     return result_obj
+
+
+def _assist_row(
+    row: np.ndarray, a0: int, view: StationView, deflection: np.ndarray, device_ok: bool
+) -> None:
+    """Fill the ASSIST_COLUMNS of a log row from the station view."""
+    cues = view.cues
+    row[a0] = view.t_meas_s
+    row[a0 + 1 : a0 + 4] = view.d_paired
+    row[a0 + 4 : a0 + 7] = cues.cancel.motion
+    row[a0 + 7] = cues.cancel.satisfied
+    row[a0 + 8 : a0 + 11] = cues.drive.direction
+    row[a0 + 11] = cues.drive.amount
+    row[a0 + 12] = cues.drive.satisfied
+    row[a0 + 13 : a0 + 16] = cues.torque_cancel.motion
+    row[a0 + 16] = cues.torque_cancel.satisfied
+    row[a0 + 17 : a0 + 23] = deflection
+    row[a0 + 23] = device_ok
 
 
 def _metrics(scenario: Scenario, setup: _Setup, log: RunLog) -> dict[str, Any]:

@@ -1,0 +1,275 @@
+"""The assist display (patent para. 0010): marks in the input device's own frame.
+
+From ``D = Pc - Pt``, the tangent ``T`` and the wanted force ``|Fd|`` (METHOD.md section 2),
+the marks are the *device* motions that fix the force:
+
+- **cancel**: the command motion ``-Dv`` (removes the cross component), ``|Dv|`` [m];
+- **drive**: the command motion ``(|Fd| / fp - D.T) T`` (brings ``Dt`` to ``|Fd| / fp``,
+  forward or back); its signed amount ``|Fd| / fp - D.T`` [m] along ``T``;
+- **torque cancel**: the command rotation ``-tau / k_rot`` (removes the torque), [rad].
+
+A command-frame vector ``w`` is shown in the device frame as ``R_dc^T w``, where
+``R_dc`` maps device axes to command axes (:class:`DeviceMapping`); pushing the device
+along the mark moves the command the way that fixes the force, whatever the mapping.
+A mark is *satisfied* when the force (torque) error it removes is within tolerance.
+
+:class:`AssistStation` is the ground side: it pairs each telemetry Pt with the Pc in force
+when Pt was measured and predicts D and T for when a command sent now arrives
+(``predforce.control.delay``); with ``compensate=False`` it compares the old Pt with the
+current command and uses the old tangent (what a naive display does).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from predforce.control.delay import CommandHistory, PointSpeed, Telemetry
+from predforce.control.rule import decompose
+from predforce.control.tangent import TangentEstimator
+from predforce.errors import ConfigError
+
+_EPS = 1e-12
+
+
+def axis_angle_rotation(axis: np.ndarray, angle_rad: float) -> np.ndarray:
+    """Rotation matrix ``exp(angle [axis]x)`` about a (not necessarily unit) axis."""
+    axis = np.asarray(axis, dtype=float)
+    norm = float(np.linalg.norm(axis))
+    if not math.isfinite(norm) or norm < _EPS:
+        raise ConfigError("device_rotation_axis", axis.tolist(), "must be a non-zero 3-vector")
+    return pin.exp3(axis * (angle_rad / norm))
+
+
+class DeviceMapping:
+    """Device frame -> command frame, possibly turning during the task.
+
+    ``R_dc(t) = exp((angle0 + rate t) [a]x)``: the device's axes rotated by ``angle0``
+    [rad] about the unit axis ``a`` (the view-device misalignment), turning at ``rate``
+    [rad/s] (e.g. a camera that pans while the operator works).
+    """
+
+    def __init__(
+        self,
+        axis: np.ndarray = (0.0, 0.0, 1.0),
+        angle_rad: float = 0.0,
+        rate_rad_per_s: float = 0.0,
+    ) -> None:
+        self.axis = np.asarray(axis, dtype=float)
+        axis_angle_rotation(self.axis, 0.0)  # validates the axis
+        self.axis = self.axis / np.linalg.norm(self.axis)
+        for name, value in (
+            ("device_rotation", angle_rad),
+            ("device_rotation_rate", rate_rad_per_s),
+        ):
+            if not math.isfinite(value):
+                raise ConfigError(name, value, "must be finite")
+        self.angle_rad = float(angle_rad)
+        self.rate_rad_per_s = float(rate_rad_per_s)
+
+    def angle_at(self, t_s: float) -> float:
+        """Rotation angle of the device frame from the command frame at ``t_s`` [rad]."""
+        return self.angle_rad + self.rate_rad_per_s * t_s
+
+    def rotation_at(self, t_s: float) -> np.ndarray:
+        """``R_dc(t)`` (3x3): a device-frame vector ``u`` is ``R_dc u`` in the command frame."""
+        return axis_angle_rotation(self.axis, self.angle_at(t_s))
+
+
+class Cue(NamedTuple):
+    """One mark: which way to move the device, how far, and whether it is satisfied.
+
+    Attributes:
+        direction: unit vector (3,) in the device frame (zero if undefined).
+        amount: signed size along ``direction`` [m] (translation) or [rad] (rotation).
+        satisfied: the force (torque) error this mark removes is within tolerance.
+    """
+
+    direction: np.ndarray
+    amount: float
+    satisfied: bool
+
+    @property
+    def motion(self) -> np.ndarray:
+        """The device motion the mark asks for: ``amount * direction``."""
+        return self.amount * self.direction
+
+
+class AssistCues(NamedTuple):
+    """The three marks of one cycle (all in the device frame)."""
+
+    cancel: Cue
+    drive: Cue
+    torque_cancel: Cue
+
+    @property
+    def satisfied(self) -> bool:
+        """All three marks satisfied."""
+        return self.cancel.satisfied and self.drive.satisfied and self.torque_cancel.satisfied
+
+
+def _unit(vector: np.ndarray) -> tuple[np.ndarray, float]:
+    norm = float(np.linalg.norm(vector))
+    return (vector / norm, norm) if norm > _EPS else (np.zeros(3), 0.0)
+
+
+def compute_cues(
+    d: np.ndarray,
+    tangent: np.ndarray,
+    rotation_error: np.ndarray,
+    target_force_n: float,
+    stiffness_n_per_m: float,
+    rotational_stiffness_n_m_per_rad: float,
+    device_to_command: np.ndarray,
+    force_tolerance_n: float,
+    torque_tolerance_n_m: float,
+) -> AssistCues:
+    """The marks for ``D = d`` (command frame [m]), unit ``tangent`` and rotation error.
+
+    Args:
+        rotation_error: ``log(R_cmd R_grasp^T)`` [rad] (3,), the torque over ``k_rot``.
+        device_to_command: ``R_dc`` (3x3).
+        force_tolerance_n: a translation mark is satisfied when ``fp |error| <=`` this.
+        torque_tolerance_n_m: the rotation mark is satisfied when ``k_rot |error| <=`` this.
+    """
+    command_to_device = device_to_command.T
+    split = decompose(d, tangent)
+    cancel_dir, cancel_m = _unit(command_to_device @ -split.d_cross)
+    drive_m = target_force_n / stiffness_n_per_m - split.along_m
+    drive_dir = command_to_device @ tangent
+    torque_dir, torque_rad = _unit(command_to_device @ -rotation_error)
+    return AssistCues(
+        cancel=Cue(cancel_dir, cancel_m, stiffness_n_per_m * cancel_m <= force_tolerance_n),
+        drive=Cue(drive_dir, drive_m, stiffness_n_per_m * abs(drive_m) <= force_tolerance_n),
+        torque_cancel=Cue(
+            torque_dir,
+            torque_rad,
+            rotational_stiffness_n_m_per_rad * torque_rad <= torque_tolerance_n_m,
+        ),
+    )
+
+
+class StationView(NamedTuple):
+    """What the ground station knows in one cycle (input of the display and the operators).
+
+    Attributes:
+        t_meas_s: time the newest telemetry Pt was measured [s].
+        p_act: that Pt [m].
+        rotation_act: the grasp orientation measured with it (3x3).
+        d_paired: ``Pc(stamp) - Pt``, the real ``F / fp`` at ``t_meas_s`` [m].
+        d: the D the marks use (predicted for the arrival time if compensating) [m].
+        tangent: the tangent the marks use (look-ahead if compensating), unit (3,).
+        tangent_valid: the estimator's tangent is a valid estimate.
+        ahead_m: how far ahead the tangent was predicted [m].
+        cues: the marks, in the device frame at the current time.
+        device_to_command: ``R_dc`` used for the marks (3x3).
+    """
+
+    t_meas_s: float
+    p_act: np.ndarray
+    rotation_act: np.ndarray
+    d_paired: np.ndarray
+    d: np.ndarray
+    tangent: np.ndarray
+    tangent_valid: bool
+    ahead_m: float
+    cues: AssistCues
+    device_to_command: np.ndarray
+
+    def target_command(self, p_cmd_now: np.ndarray, target_force_n: float, fp: float) -> np.ndarray:
+        """The command that satisfies every translation mark: ``Pc + Dd T - D``."""
+        return p_cmd_now + (target_force_n / fp) * self.tangent - self.d
+
+
+class AssistStation:
+    """Ground side of the assist: tangent estimate, pairing, look-ahead and the marks.
+
+    Per cycle, with ``Pt_m`` measured at ``t_m`` under the command of stamp ``c``:
+
+        D_m    = Pc(c) - Pt_m                              (paired)
+        lead   = t_now - t_m + uplink_delay_s,   ahead = max(v . T_m, 0) lead
+        T_a    = estimator.predict(ahead)
+        D      = D_m + (Pc_now - Pc(c)) - ahead (T_m + T_a) / |T_m + T_a|
+
+    i.e. the command now minus where Pt will be when it arrives. Without compensation,
+    ``D = Pc_now - Pt_m`` and ``T = T_m``.
+    """
+
+    def __init__(
+        self,
+        estimator: TangentEstimator,
+        mapping: DeviceMapping,
+        history: CommandHistory,
+        *,
+        target_force_n: float,
+        stiffness_n_per_m: float,
+        rotational_stiffness_n_m_per_rad: float,
+        uplink_delay_s: float,
+        compensate: bool,
+        force_tolerance_n: float,
+        torque_tolerance_n_m: float,
+        speed_window_s: float = 0.1,
+    ) -> None:
+        self.estimator = estimator
+        self.mapping = mapping
+        self.history = history
+        self.target_force_n = target_force_n
+        self.stiffness_n_per_m = stiffness_n_per_m
+        self.rotational_stiffness = rotational_stiffness_n_m_per_rad
+        self.uplink_delay_s = uplink_delay_s
+        self.compensate = compensate
+        self.force_tolerance_n = force_tolerance_n
+        self.torque_tolerance_n_m = torque_tolerance_n_m
+        self._speed = PointSpeed(speed_window_s)
+        self._last_t_meas = -math.inf
+
+    def update(self, t_s: float, telemetry: Telemetry) -> StationView:
+        """Process the telemetry held at ``t_s`` against the command history."""
+        p_act = telemetry.p_act
+        if telemetry.t_s > self._last_t_meas:
+            estimate = self.estimator.update(p_act)
+            self._last_t_meas = telemetry.t_s
+        else:
+            estimate = self.estimator.estimate
+        velocity = self._speed.update(telemetry.t_s, p_act)
+        latest = self.history.latest
+        in_force = self.history.at(telemetry.command_stamp_s)
+        d_paired = in_force.p_cmd - p_act
+        tangent, ahead_m = estimate.tangent, 0.0
+        if self.compensate:
+            lead_s = max(0.0, t_s - telemetry.t_s + self.uplink_delay_s)
+            ahead_m = max(0.0, float(velocity @ estimate.tangent)) * lead_s
+            if ahead_m > 0.0:
+                tangent = self.estimator.predict(ahead_m)
+            chord, _ = _unit(estimate.tangent + tangent)
+            d = d_paired + (latest.p_cmd - in_force.p_cmd) - ahead_m * chord
+        else:
+            d = latest.p_cmd - p_act
+        rotation_error = pin.log3(latest.rotation_cmd @ telemetry.rotation_act.T)
+        mapping = self.mapping.rotation_at(t_s)
+        cues = compute_cues(
+            d,
+            tangent,
+            rotation_error,
+            self.target_force_n,
+            self.stiffness_n_per_m,
+            self.rotational_stiffness,
+            mapping,
+            self.force_tolerance_n,
+            self.torque_tolerance_n_m,
+        )
+        return StationView(
+            telemetry.t_s,
+            p_act,
+            telemetry.rotation_act,
+            d_paired,
+            d,
+            np.asarray(tangent, dtype=float),
+            estimate.valid,
+            ahead_m,
+            cues,
+            mapping,
+        )

@@ -1,0 +1,172 @@
+"""Manual deployment of the default hinged panel: assisted vs unassisted operator.
+
+Grid: operator model (assisted, unassisted) x view-device misalignment (0, 45, 90, 135 deg
+about the vertical) x round-trip delay (0, 1, 3, 7 s; one-way = half) x delay compensation
+(on, off; one run at zero delay) x seeds. Each run is cached as JSON in ``--out/runs`` so an
+interrupted study resumes. Writes ``--out/manual_assist.csv`` (one row per run), prints a
+table of means per cell and plots normal_force_ratio, peak force and completion time.
+
+    python experiments/manual_assist.py --out runs/manual_assist [--seeds 3] [--jobs 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import itertools
+import json
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+OPERATORS = ("assisted", "unassisted")
+MISALIGNMENTS_DEG = (0.0, 45.0, 90.0, 135.0)
+ROUND_TRIPS_S = (0.0, 1.0, 3.0, 7.0)
+KEYS = ("normal_force_ratio", "peak_force_n", "duration_s", "completed", "progress")
+
+
+def _run(job: tuple[str, float, float, bool, int, float, str]) -> dict:
+    operator, angle, round_trip, compensate, seed, duration_s, cache = job
+    path = Path(cache)
+    if path.is_file():
+        return json.loads(path.read_text())
+    from predforce.scenario import load_scenario
+    from predforce.simulation import simulate
+
+    scenario = load_scenario("hinge-panel").with_overrides(
+        mode="manual",
+        operator=operator,
+        device_rotation_deg=angle,
+        delay_s=round_trip / 2.0,
+        delay_compensation=compensate,
+        seed=seed,
+        duration_s=duration_s,
+    )
+    metrics = simulate(scenario).metrics
+    row = {
+        "operator": operator,
+        "misalignment_deg": angle,
+        "round_trip_s": round_trip,
+        "compensation": compensate,
+        "seed": seed,
+        **{key: metrics[key] for key in KEYS},
+    }
+    path.write_text(json.dumps(row))
+    return row
+
+
+def _jobs(args: argparse.Namespace) -> list[tuple]:
+    cache = args.out / "runs"
+    cache.mkdir(parents=True, exist_ok=True)
+    jobs = []
+    for operator, angle, round_trip, seed in itertools.product(
+        OPERATORS, args.misalignments, args.round_trips, range(args.seeds)
+    ):
+        for compensate in (True, False) if round_trip > 0 else (True,):
+            name = f"{operator}_{angle:g}_{round_trip:g}_{int(compensate)}_{seed}.json"
+            jobs.append(
+                (operator, angle, round_trip, compensate, seed, args.duration_s, str(cache / name))
+            )
+    return jobs
+
+
+def _table(rows: list[dict]) -> list[dict]:
+    cells: dict[tuple, list[dict]] = {}
+    for row in rows:
+        key = (row["operator"], row["round_trip_s"], row["compensation"], row["misalignment_deg"])
+        cells.setdefault(key, []).append(row)
+    table = []
+    for key in sorted(cells):
+        group = cells[key]
+        table.append(
+            {
+                "operator": key[0],
+                "round_trip_s": key[1],
+                "compensation": key[2],
+                "misalignment_deg": key[3],
+                "runs": len(group),
+                "normal_force_ratio": float(np.mean([r["normal_force_ratio"] for r in group])),
+                "normal_force_ratio_max": float(max(r["normal_force_ratio"] for r in group)),
+                "peak_force_n": float(np.mean([r["peak_force_n"] for r in group])),
+                "duration_s": float(np.mean([r["duration_s"] for r in group])),
+                "completed": sum(bool(r["completed"]) for r in group),
+            }
+        )
+    return table
+
+
+def _plot(table: list[dict], out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    metrics = (("normal_force_ratio", "normal-force ratio"), ("peak_force_n", "peak |F| [N]"),
+               ("duration_s", "completion time [s]"))  # fmt: skip
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    for ax, (key, label) in zip(axes, metrics, strict=True):
+        for operator, compensate in itertools.product(OPERATORS, (True, False)):
+            for round_trip in sorted({r["round_trip_s"] for r in table}):
+                rows = [
+                    r
+                    for r in table
+                    if r["operator"] == operator
+                    and r["round_trip_s"] == round_trip
+                    and r["compensation"] == compensate
+                ]
+                if not rows or (round_trip == 0 and not compensate):
+                    continue
+                style = "-" if operator == "assisted" else "--"
+                marker = "o" if compensate else "x"
+                ax.plot(
+                    [r["misalignment_deg"] for r in rows],
+                    [r[key] for r in rows],
+                    style,
+                    marker=marker,
+                    label=f"{operator}, RT {round_trip:g} s" + ("" if compensate else ", no comp."),
+                )
+        ax.set_xlabel("view-device misalignment [deg]")
+        ax.set_ylabel(label)
+        if key != "duration_s":
+            ax.set_yscale("log")
+        ax.grid(True, alpha=0.3)
+    axes[0].axhline(0.15, color="k", lw=0.8)
+    axes[2].legend(fontsize=6, ncol=2)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+
+
+def main() -> None:
+    """Run the study (cached per run), print the table, write CSV and plot."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("runs/manual_assist"))
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--duration-s", type=float, default=40.0)
+    parser.add_argument("--misalignments", type=float, nargs="+", default=MISALIGNMENTS_DEG)
+    parser.add_argument("--round-trips", type=float, nargs="+", default=ROUND_TRIPS_S)
+    args = parser.parse_args()
+    jobs = _jobs(args)
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        rows = list(pool.map(_run, jobs))
+    with (args.out / "manual_assist.csv").open("w", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    table = _table(rows)
+    print(f"{'operator':<11}{'RT s':>5}{'comp':>5}{'mis':>5}{'n':>3}{'Fn/Fd':>9}{'max':>8}"
+          f"{'peak N':>8}{'time s':>8}{'done':>5}")  # fmt: skip
+    for r in table:
+        print(
+            f"{r['operator']:<11}{r['round_trip_s']:>5g}{int(r['compensation']):>5}"
+            f"{r['misalignment_deg']:>5g}{r['runs']:>3}{r['normal_force_ratio']:>9.3f}"
+            f"{r['normal_force_ratio_max']:>8.3f}{r['peak_force_n']:>8.1f}"
+            f"{r['duration_s']:>8.1f}{r['completed']:>5}"
+        )
+    _plot(table, args.out / "manual_assist.png")
+    print(f"wrote {args.out}/manual_assist.csv, manual_assist.png")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,85 @@
+"""Regenerate every results table and plot into results/, and the README's figures.
+
+Runs each experiment script headless (fresh runs, no resume) with its output in
+``results/<script>/``, the benchmark's report in ``results/bench_controller/report.md``,
+then copies the figures the README shows into ``experiments/figures/``. About 10 minutes
+on 2 cores, plus the benchmark's few minutes (``--no-bench`` skips it).
+
+    python experiments/run_all.py [--jobs 2] [--no-bench] [--only study_delay ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+EXPERIMENTS = REPO / "experiments"
+RESULTS = REPO / "results"
+FIGURES = EXPERIMENTS / "figures"
+STUDIES = (
+    "study_model_error",
+    "study_estimators",
+    "study_delay",
+    "study_robots",
+    "compare_modes",
+    "scenario_matrix",
+)
+#: results file -> README figure
+README_FIGURES = {
+    "study_model_error/normal_force_ratio.png": "model_error_normal_ratio.png",
+    "study_model_error/peak_force.png": "model_error_peak_force.png",
+    "study_estimators/estimators.png": "estimators.png",
+    "study_delay/delay.png": "delay.png",
+    "study_robots/robots.png": "robots.png",
+    "compare_modes/normal_force.png": "compare_modes.png",
+    "default_run/plot.png": "default_run.png",
+}
+JOBS_SCRIPTS = ("study_model_error", "study_estimators", "study_delay", "study_robots")
+
+
+def run(command: list[str], log_path: Path | None = None) -> None:
+    """Run a command from the repository root; stop on failure."""
+    print("$", " ".join(command), flush=True)
+    start = time.perf_counter()
+    if log_path is None:
+        subprocess.run(command, cwd=REPO, check=True)
+    else:
+        log_path.parent.mkdir(parents=True, exist_ok=True)
+        with log_path.open("w") as log:
+            subprocess.run(command, cwd=REPO, check=True, stdout=log)
+    print(f"  done in {time.perf_counter() - start:.0f} s", flush=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--jobs", type=int, default=None, help="worker processes per study")
+    parser.add_argument("--no-bench", action="store_true", help="skip the speed benchmark")
+    parser.add_argument("--only", nargs="+", choices=STUDIES, help="run only these scripts")
+    args = parser.parse_args()
+    python = sys.executable
+    chosen = args.only or STUDIES
+    if not args.only:
+        run([python, "-m", "predforce.cli", "run", "--out", "results/default_run", "--quiet"])
+    for name in chosen:
+        command = [python, str(EXPERIMENTS / f"{name}.py"), "--out", f"results/{name}"]
+        if name in JOBS_SCRIPTS and args.jobs is not None:
+            command += ["--jobs", str(args.jobs)]
+        run(command)
+    if not args.no_bench and not args.only:
+        report = RESULTS / "bench_controller" / "report.md"
+        run([python, str(EXPERIMENTS / "bench_controller.py")], log_path=report)
+        print(f"wrote {report}")
+    FIGURES.mkdir(exist_ok=True)
+    for source, target in README_FIGURES.items():
+        if (RESULTS / source).is_file():
+            shutil.copyfile(RESULTS / source, FIGURES / target)
+            print(f"copied results/{source} -> experiments/figures/{target}")
+
+
+if __name__ == "__main__":
+    main()

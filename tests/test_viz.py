@@ -1,0 +1,229 @@
+"""The meshcat scene, live and as a replay, checked in a real headless Chromium.
+
+The browser tests wait until the robot's meshes and the overlay exist in the three.js
+scene, then read rendered pixels: an overlay plate (and, live, the drive mark) has its
+colour at its projected screen position, hiding the overlay removes it, and the robot
+still covers many pixels (hiding it too changes them). They skip, with the reason, when
+playwright or Chromium is missing.
+"""
+
+from __future__ import annotations
+
+import io
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import psutil
+import pytest
+
+from predforce.scenario import load_scenario
+from predforce.simulation import CycleState, simulate
+from predforce.viz.overlay import (
+    MARK_COLOURS,
+    MARK_RADIUS,
+    PLATE_COLOUR,
+    PLATE_SAMPLE,
+    assist_marks,
+)
+from predforce.viz.server import MeshcatServer
+
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+VIEWPORT = {"width": 960, "height": 640}
+TIMEOUT_MS = 30_000
+PANEL_SIZE_M = 0.15  # Scene's overlay panel size
+ROBOT_MIN_PIXELS = 3000
+
+# Resolve "a/b/c" by successive getObjectByName from the scene (names repeat elsewhere).
+_FIND_JS = """
+const find = (path) => path.split('/').reduce(
+    (obj, name) => obj === undefined ? undefined : obj.getObjectByName(name), viewer.scene);
+"""
+_READY_JS = (
+    "(meshes) => { if (typeof viewer === 'undefined') return false;"
+    + _FIND_JS
+    + """
+    const visuals = find('robot/visuals'), plate = find('overlay/translation/plate');
+    if (visuals === undefined || plate === undefined) return false;
+    let n = 0; visuals.traverse(o => { if (o.isMesh) n += 1; });
+    return n >= meshes; }"""
+)
+_PROJECT_JS = (
+    "([path, x, y, z]) => {"
+    + _FIND_JS
+    + """
+    const obj = find(path); obj.updateMatrixWorld(true);
+    const v = obj.localToWorld(new MeshCat.THREE.Vector3(x, y, z)).project(viewer.camera);
+    const c = viewer.renderer.domElement;
+    return [(v.x + 1) / 2 * c.clientWidth, (1 - v.y) / 2 * c.clientHeight, v.z]; }"""
+)
+_VISIBLE_JS = (
+    "([path, visible]) => {" + _FIND_JS + "find(path).visible = visible; viewer.set_dirty(); }"
+)
+
+
+def _chromium() -> str | None:
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[object]:
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
+    executable = _chromium()
+    if executable is None:
+        pytest.skip("chromium is not installed (apt-get install chromium): browser tests skipped")
+    playwright = sync_api.sync_playwright().start()
+    try:
+        chromium = playwright.chromium.launch(
+            executable_path=executable, headless=True, args=CHROMIUM_ARGS, timeout=TIMEOUT_MS
+        )
+        try:
+            yield chromium
+        finally:
+            chromium.close()
+    finally:
+        playwright.stop()
+
+
+@pytest.fixture
+def page(browser: object) -> Iterator[object]:
+    page = browser.new_page(viewport=VIEWPORT)
+    page.set_default_timeout(TIMEOUT_MS)
+    try:
+        yield page
+    finally:
+        page.close()
+
+
+def _wait_for_scene(page: object, url: str, n_meshes: int) -> None:
+    page.goto(url, timeout=TIMEOUT_MS)
+    page.wait_for_function(_READY_JS, arg=n_meshes, timeout=TIMEOUT_MS)
+
+
+def _screenshot(page: object) -> np.ndarray:
+    from PIL import Image
+
+    page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+    return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB")).astype(int)
+
+
+def _pixel_at(page: object, path: str, local: tuple[float, float, float]) -> tuple[int, int]:
+    x, y, depth = page.evaluate(_PROJECT_JS, [path, *local])
+    assert 0 <= x < VIEWPORT["width"] and 0 <= y < VIEWPORT["height"] and -1 < depth < 1, (x, y)
+    return round(x), round(y)
+
+
+def _rgb(colour: int) -> np.ndarray:
+    return np.array([(colour >> 16) & 255, (colour >> 8) & 255, colour & 255])
+
+
+def _is(image: np.ndarray, xy: tuple[int, int], colour: int, tol: int = 6) -> bool:
+    return bool(np.all(np.abs(image[xy[1], xy[0]] - _rgb(colour)) <= tol))
+
+
+def _check_overlay_and_robot(page: object, marks: dict[str, tuple[float, ...]]) -> None:
+    """Overlay colours at their projected points, gone when hidden; the robot stays."""
+    s = PANEL_SIZE_M
+    points = {
+        "overlay/translation": ((PLATE_SAMPLE[0] * s, PLATE_SAMPLE[1] * s, -0.3 * s), PLATE_COLOUR),
+        **{
+            f"overlay/translation/device/{m}": (local, MARK_COLOURS[m])
+            for m, local in marks.items()
+        },
+    }
+    pixels = {
+        path: (_pixel_at(page, path, local), colour) for path, (local, colour) in points.items()
+    }
+    shown = _screenshot(page)
+    for path, (xy, colour) in pixels.items():
+        assert _is(shown, xy, colour), (path, xy, shown[xy[1], xy[0]])
+    page.evaluate(_VISIBLE_JS, ["overlay", False])
+    hidden = _screenshot(page)
+    for path, (xy, colour) in pixels.items():
+        assert not _is(hidden, xy, colour), (path, xy, hidden[xy[1], xy[0]])
+    page.evaluate(_VISIBLE_JS, ["robot", False])
+    no_robot = _screenshot(page)
+    robot_pixels = int(np.count_nonzero(np.abs(hidden - no_robot).sum(axis=2) > 30))
+    assert robot_pixels > ROBOT_MIN_PIXELS, robot_pixels
+
+
+def test_server_listens_on_loopback_only() -> None:
+    with MeshcatServer() as server:
+        process = psutil.Process(server.pid)
+        listening = [c.laddr for c in process.net_connections("inet") if c.status == "LISTEN"]
+        assert {addr.port for addr in listening} >= {int(server.web_url.split(":")[2][:4])}
+        assert listening and all(addr.ip == "127.0.0.1" for addr in listening), listening
+        pid = server.pid
+    assert not psutil.pid_exists(pid) or psutil.Process(pid).status() == psutil.STATUS_ZOMBIE
+
+
+def test_assist_marks_follow_the_rule() -> None:
+    T = np.array([1.0, 0.0, 0.0])
+    d = np.array([0.002, 0.001, -0.0005])
+    R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # device turned 90 deg
+    marks = assist_marks(d, T, 10.0, 2000.0, np.array([0.0, 0.1, 0.0]), device_rotation=R)
+    np.testing.assert_allclose(R @ marks.cancel_m, [0.0, -0.001, 0.0005])
+    np.testing.assert_allclose(R @ marks.drive_m, [0.005 - 0.002, 0.0, 0.0])
+    np.testing.assert_allclose(R @ marks.torque_cancel_n_m, [0.0, -0.1, 0.0])
+    assert marks.force_along_n == pytest.approx(4.0)
+    assert marks.force_across_n == pytest.approx(2000.0 * np.hypot(0.001, 0.0005))
+
+
+def test_runner_does_not_import_meshcat() -> None:
+    code = (
+        "import sys, predforce.cli, predforce.simulation, predforce.viz.plots; "
+        "assert not [m for m in sys.modules if m.startswith('meshcat')]"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def test_live_session_in_browser(page: object) -> None:
+    from predforce.viz.live import LiveSession
+
+    scenario = load_scenario("hinge-panel").with_overrides(duration_s=0.3)
+    with LiveSession(scenario) as live:
+        result = simulate(scenario, observer=live.observe)
+        assert result.metrics["cycles"] == 300
+        _wait_for_scene(page, live.web_url, n_meshes=11)
+        tangent = np.array([1.0, 1.0, 1.0]) / np.sqrt(3.0)
+        p = np.array(result.log.numeric[-1, 2:5])
+        q = result.log.numeric[-1, 14:21]
+        z3 = np.zeros(3)
+        live.show(CycleState(0.3, 0.0, p, p, p, z3, z3, tangent, q, "auto"))  # drive mark full
+        length = MARK_RADIUS * PANEL_SIZE_M
+        page.wait_for_function(
+            "(l) => {"
+            + _FIND_JS
+            + "return find('overlay/translation/device/drive').scale.y > 0.99 * l; }",
+            arg=length,
+            timeout=TIMEOUT_MS,
+        )
+        _check_overlay_and_robot(page, {"drive": (0.0, 0.85, 0.0)})
+
+
+def test_replay_file_in_browser(page: object, tmp_path: Path) -> None:
+    from predforce.viz.replay import write_replay
+
+    scenario = load_scenario("hinge-panel").with_overrides(duration_s=0.5)
+    simulate(scenario, out_dir=tmp_path / "run")
+    html = write_replay(tmp_path / "run", tmp_path / "replay.html")
+    text = html.read_text()
+    assert "animation" in text and "<script" in text and "http" not in text.split("<script>")[0]
+    start = time.perf_counter()
+    _wait_for_scene(page, html.as_uri(), n_meshes=11)
+    assert time.perf_counter() - start < TIMEOUT_MS / 1000
+    _check_overlay_and_robot(page, {})

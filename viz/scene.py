@@ -1,0 +1,265 @@
+"""The meshcat scene of a run: robot meshes, satellite, path, markers, forces, overlay.
+
+Everything is drawn under the node ``predforce``, shifted so that the camera (which
+orbits the origin) looks at the work. :meth:`Scene.draw` sends the static parts to a
+live visualizer; :meth:`Scene.update` poses the moving parts from one
+:class:`~predforce.simulation.CycleState`, on a live visualizer or on a frame of a
+``meshcat.animation.Animation`` (the same node paths, see :func:`shapes.set_pose`).
+
+Colours (Okabe-Ito): force along the true path blue, across it vermillion, the applied
+force F translucent grey, the estimated tangent T bluish green, Pt black, Pc orange,
+Pd sky blue, the path travelled black, the true path a faint grey ghost.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import meshcat.geometry as g
+import numpy as np
+import pinocchio as pin
+from pinocchio.visualize import MeshcatVisualizer
+
+from predforce.robots.geometry import SatelliteGeometry
+from predforce.robots.paths import ConstraintPath
+from predforce.robots.registry import Robot, load_robot
+from predforce.scenario import Scenario
+from predforce.simulation import CycleState, build_paths, robot_base_pose
+from predforce.viz.overlay import OverlayPanel, assist_marks
+from predforce.viz.shapes import (
+    OKABE_ITO,
+    add_arrow,
+    add_text,
+    material,
+    rotation_y_to,
+    set_arrow,
+    set_pose,
+    translation,
+)
+
+ROOT = "predforce"
+OVERLAY = f"{ROOT}/overlay"
+ROBOT = f"{ROOT}/robot"
+FORCE_SCALE_M_PER_N = 0.01
+"""Length of a force arrow per newton [m/N]."""
+TANGENT_LENGTH_M = 0.08
+MARKER_RADIUS_M = 0.004
+MEMBER_RADIUS_M = 0.005
+LEGEND = (
+    ("force along path", OKABE_ITO["blue"]),
+    ("force across", OKABE_ITO["vermillion"]),
+    ("tangent T", OKABE_ITO["bluish_green"]),
+    ("Pt  actual", OKABE_ITO["black"]),
+    ("Pc  command", OKABE_ITO["orange"]),
+    ("Pd  target", OKABE_ITO["sky_blue"]),
+)
+_ARROWS = {
+    "force": (0x777777, 0.35),
+    "force_along": (OKABE_ITO["blue"], 1.0),
+    "force_across": (OKABE_ITO["vermillion"], 1.0),
+    "tangent": (OKABE_ITO["bluish_green"], 1.0),
+}
+_MARKERS = {
+    "pt": OKABE_ITO["black"],
+    "pc": OKABE_ITO["orange"],
+    "pd": OKABE_ITO["sky_blue"],
+}
+
+
+@dataclass(frozen=True)
+class View:
+    """Where the camera looks from (``camera``) and at (``focus``), scene coordinates [m]."""
+
+    focus: np.ndarray
+    camera: np.ndarray
+
+    def facing(self, point: np.ndarray) -> np.ndarray:
+        """Rotation (columns: right, up, toward the camera) of a sign at ``point``."""
+        z = self.camera - point
+        z /= np.linalg.norm(z)
+        y = np.array([0.0, 0.0, 1.0]) - z[2] * z
+        y /= np.linalg.norm(y)
+        return np.column_stack([np.cross(y, z), y, z])
+
+
+class Scene:
+    """A run drawn in meshcat (see the module doc).
+
+    Args:
+        robot: the robot (its URDF gives the meshes).
+        path: the true path (moves the truss, drawn as a ghost, splits the force).
+        stiffness_n_per_m: fp.
+        target_force_n: |Fd|.
+        torque_ref_n_m: torque that fills the rotation panel.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        path: ConstraintPath,
+        stiffness_n_per_m: float,
+        target_force_n: float,
+        torque_ref_n_m: float = 0.5,
+    ) -> None:
+        self.robot = robot
+        self.path = path
+        self.geometry = SatelliteGeometry.for_path(path)
+        self.stiffness_n_per_m = stiffness_n_per_m
+        self.target_force_n = target_force_n
+        package = Path(robot.package_dir)
+        self._visual_model = pin.buildGeomFromUrdf(
+            robot.model,
+            robot.urdf_path,
+            pin.GeometryType.VISUAL,
+            package_dirs=[str(package), str(package.parent), str(package.parent.parent)],
+        )
+        self._visual_data = self._visual_model.createData()
+        self._data = robot.model.createData()
+        self.view = _default_view(self.path)
+        work = self.path.points(np.linspace(0.0, self.path.length_m, 50))
+        right = self.view.facing(self.view.focus)[:, 0]
+        self._overlay_center = work.mean(axis=0) + 0.4 * right + np.array([0.0, 0.0, 0.1])
+        self.overlay = OverlayPanel(
+            OVERLAY,
+            self._overlay_center,
+            self.view.facing(self._overlay_center),
+            size_m=0.15,
+            drive_ref_m=target_force_n / stiffness_n_per_m,
+            torque_ref_n_m=torque_ref_n_m,
+        )
+
+    @classmethod
+    def for_scenario(cls, scenario: Scenario) -> Scene:
+        """The scene of a scenario: its robot (placed) and its true path."""
+        robot = load_robot(scenario.robot, base_pose=robot_base_pose(scenario))
+        _, true_path = build_paths(scenario)
+        return cls(robot, true_path, scenario.stiffness_n_per_m, scenario.target_force_n)
+
+    # ------------------------------------------------------------------ static
+    def draw(self, vis: object) -> None:
+        """Send the static scene (robot meshes, satellite, ghost, legend, overlay)."""
+        root = vis[ROOT]
+        root.set_transform(translation(-self.view.focus))
+        camera = self.view.camera - self.view.focus
+        vis["/Cameras/default/rotated/<object>"].set_property(
+            "position", [camera[0], camera[2], -camera[1]]
+        )
+        vis["/Background"].set_property("top_color", [0.98, 0.98, 0.98])
+        vis["/Background"].set_property("bottom_color", [0.8, 0.83, 0.87])
+        vis["/Grid"].set_property("visible", False)  # at the focus height: misleading
+        vis["/Axes"].set_property("visible", False)
+        robot_viz = MeshcatVisualizer(self.robot.model, None, self._visual_model)
+        robot_viz.initViewer(viewer=vis)
+        robot_viz.loadViewerModel(rootNodeName=ROBOT)
+        self._node_names = [
+            robot_viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)
+            for obj in self._visual_model.geometryObjects
+        ]
+        self._draw_satellite(root["satellite"])
+        ghost = self.path.points(np.linspace(0.0, self.path.length_m, 200))
+        root["ghost"].set_object(_line(ghost, 0x999999, opacity=0.5))
+        for name, (colour, opacity) in _ARROWS.items():
+            add_arrow(root[name], colour, opacity=opacity)
+        for name, colour in _MARKERS.items():
+            root[name].set_object(g.Sphere(MARKER_RADIUS_M), material(colour))
+        self._draw_legend(root["legend"])
+        self.overlay.draw(vis)
+
+    def _draw_satellite(self, node: object) -> None:
+        geometry = self.geometry
+        T = translation(geometry.bus_center)
+        T[:3, :3] = geometry.bus_rotation
+        node["bus"].set_object(g.Box(list(geometry.bus_size)), material(0xB8A77A))
+        node["bus"].set_transform(T)
+        hinge = geometry.hinge_axis
+        if hinge is not None:
+            _cylinder(node["hinge"], hinge[0], hinge[1], 2.0 * MEMBER_RADIUS_M, 0x333333)
+        for i, (a, b) in enumerate(geometry.members):
+            _cylinder(node["truss"][f"m{i}"], a, b, MEMBER_RADIUS_M, 0x6B6B6B)
+
+    def _draw_legend(self, node: object) -> None:
+        work = self.path.points(np.linspace(0.0, self.path.length_m, 50)).mean(axis=0)
+        facing = self.view.facing(work)
+        center = work - 0.45 * facing[:, 0] + np.array([0.0, 0.0, 0.2])
+        T = translation(center)
+        T[:3, :3] = facing
+        node.set_transform(T)
+        step = 0.03
+        for i, (text, colour) in enumerate(LEGEND):
+            row = node[f"row_{i}"]
+            row.set_transform(translation(np.array([0.0, -i * step, 0.0])))
+            row["swatch"].set_object(g.Box([0.015, 0.015, 0.002]), material(colour, lit=False))
+            row["swatch"].set_transform(translation(np.array([-0.07, 0.0, 0.0])))
+            add_text(row["text"], text, 0.12, 0.12)
+
+    # ------------------------------------------------------------------ moving
+    def update(self, vis: object, state: CycleState, readouts: bool = True) -> None:
+        """Pose the moving parts for one cycle (live visualizer or animation frame)."""
+        root = vis[ROOT]
+        self._update_robot(vis, state.q)
+        R, t = self.path.rigid_transform(state.s_m)
+        T = translation(t)
+        T[:3, :3] = R
+        set_pose(root["satellite"]["truss"], T)
+        true_tangent = self.path.tangent(state.s_m)
+        force = np.asarray(state.force_n, float)
+        along = float(force @ true_tangent) * true_tangent
+        vectors = {
+            "force": force * FORCE_SCALE_M_PER_N,
+            "force_along": along * FORCE_SCALE_M_PER_N,
+            "force_across": (force - along) * FORCE_SCALE_M_PER_N,
+            "tangent": np.asarray(state.tangent, float) * TANGENT_LENGTH_M,
+        }
+        for name, vector in vectors.items():
+            set_arrow(root[name], state.p_act, vector)
+        points = {"pt": state.p_act, "pc": state.p_cmd, "pd": state.p_target}
+        for name, point in points.items():
+            set_pose(root[name], translation(point))
+        marks = assist_marks(
+            state.p_cmd - state.p_act,
+            state.tangent,
+            self.target_force_n,
+            self.stiffness_n_per_m,
+            state.torque_n_m,
+        )
+        self.overlay.update(vis, marks, readouts=readouts)
+
+    def _update_robot(self, vis: object, q: np.ndarray) -> None:
+        model, data = self.robot.model, self._data
+        pin.forwardKinematics(model, data, q)
+        pin.updateGeometryPlacements(model, data, self._visual_model, self._visual_data)
+        for name, placement in zip(self._node_names, self._visual_data.oMg, strict=True):
+            set_pose(vis[name], placement.homogeneous)
+
+    def draw_travelled(self, vis: object, points: np.ndarray) -> None:
+        """Draw the path travelled so far through ``points`` (n, 3) [m]."""
+        if len(points) >= 2:
+            vis[ROOT]["travelled"].set_object(_line(points, OKABE_ITO["black"]))
+
+    @staticmethod
+    def set_overlay_visible(vis: object, visible: bool) -> None:
+        """Show or hide the assist overlay."""
+        vis[OVERLAY].set_property("visible", visible)
+
+
+def _default_view(path: ConstraintPath) -> View:
+    """A three-quarter view from the front right, framing the robot base and the work."""
+    work = path.points(np.linspace(0.0, path.length_m, 50)).mean(axis=0)
+    focus = 0.7 * work + np.array([0.0, 0.0, 0.08])
+    direction = np.array([1.0, 0.3, 0.55])
+    return View(focus, focus + 0.8 * direction / np.linalg.norm(direction))
+
+
+def _line(points: np.ndarray, colour: int, opacity: float = 1.0) -> g.Line:
+    material_ = g.LineBasicMaterial(color=colour, opacity=opacity, transparent=opacity < 1.0)
+    return g.Line(g.PointsGeometry(np.asarray(points, float).T), material_)
+
+
+def _cylinder(node: object, a: np.ndarray, b: np.ndarray, radius: float, colour: int) -> None:
+    """A cylinder from ``a`` to ``b`` [m] (meshcat cylinders run along +Y)."""
+    length = float(np.linalg.norm(b - a))
+    node.set_object(g.Cylinder(length, radius), material(colour))
+    T = translation(0.5 * (a + b))
+    T[:3, :3] = rotation_y_to(b - a)
+    node.set_transform(T)
