@@ -155,7 +155,9 @@ def _urdf_location(loader_name: str) -> tuple[str, str]:
     loader = ROBOTS[loader_name]
     models_dir = getModelPath(loader.path)
     urdf_path = os.path.join(models_dir, loader.path, loader.urdf_subpath, loader.urdf_filename)
-    return urdf_path, models_dir
+    # Mesh paths read package://example-robot-data/robots/...: they resolve from the
+    # folder that holds example-robot-data/ (``.../share``).
+    return urdf_path, os.path.dirname(os.path.dirname(os.path.normpath(models_dir)))
 
 
 @functools.cache

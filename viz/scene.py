@@ -14,7 +14,6 @@ Pd sky blue, the path travelled black, the true path a faint grey ghost.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import meshcat.geometry as g
 import numpy as np
@@ -107,12 +106,11 @@ class Scene:
         self.geometry = SatelliteGeometry.for_path(path)
         self.stiffness_n_per_m = stiffness_n_per_m
         self.target_force_n = target_force_n
-        package = Path(robot.package_dir)
         self._visual_model = pin.buildGeomFromUrdf(
             robot.model,
             robot.urdf_path,
             pin.GeometryType.VISUAL,
-            package_dirs=[str(package), str(package.parent), str(package.parent.parent)],
+            package_dirs=[robot.package_dir],
         )
         self._visual_data = self._visual_model.createData()
         self._data = robot.model.createData()
