@@ -22,7 +22,6 @@ import json
 import math
 import os
 import time
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -236,15 +235,8 @@ def make_source(scenario: Scenario, rng: np.random.Generator) -> InputSource:
     return open_device(scenario.operator)
 
 
-class _DelayLine:
-    """A FIFO that hands each item back ``cycles`` calls later (the first items repeat)."""
-
-    def __init__(self, cycles: int) -> None:
-        self._queue: deque[Any] = deque(maxlen=cycles + 1)
-
-    def push(self, item: Any) -> Any:
-        self._queue.append(item)
-        return self._queue[0]
+CUE_LOG_EVERY = 10
+"""Cycles between refreshes of the logged assist cues when no operator or viewer uses them."""
 
 
 def simulate(
@@ -345,6 +337,9 @@ def simulate(
     nq = robot.nq
     a0 = 23 + nq  # first assist column
     deflection = np.zeros(6)
+    # The assist station feeds the operator and the compensated ground generator every
+    # cycle; otherwise its cues are only logged (and drawn), refreshed every few cycles.
+    cue_every = 1 if (manual or station_target or observer is not None) else CUE_LOG_EVERY
     loop_start = time.perf_counter()
     pace = source is not None and source.live
     try:
@@ -361,7 +356,9 @@ def simulate(
             p_meas = point_filter.update(p_meas)
             downlink.send(t_s, Telemetry(t_s, p_meas, rotation_grasp, received.stamp_s))
             telemetry = downlink.receive(t_s)
-            view = station.update(t_s, telemetry)
+            refresh_cues = k % cue_every == 0
+            if refresh_cues:
+                view = station.update(t_s, telemetry)
             device_ok = True
             if source is not None:
                 reading = source.read_input(t_s, view)
@@ -413,7 +410,8 @@ def simulate(
             row[18 + nq] = result.success
             row[19 + nq] = state.latched
             row[20 + nq : a0] = torque
-            _assist_row(row, a0, view, deflection, device_ok)
+            if refresh_cues:
+                _assist_row(row, a0, view, deflection, device_ok)
             log.append(scenario.mode, row)
             if observer is not None:
                 observer(

@@ -161,7 +161,7 @@ def expand_grid(spec: Any, base_dir: Path = Path()) -> Sweep:
     base_data = scenario_to_dict(base)
     for key, value in fixed.items():
         _set_dotted(base_data, str(key), value, "overrides")
-    runs: dict[str, SweepRun] = {}
+    runs: dict[str, SweepRun] = {}  # points that resolve to the same scenario run once
     for product in products:
         names = list(product)
         for values in itertools.product(*(product[name] for name in names)):
@@ -415,9 +415,12 @@ def run_sweep(
         on_start(already_done, len(pending))
     with tqdm(total=len(sweep.runs), initial=already_done, unit="run", disable=not progress) as bar:
         if pending:
-            execute = _run_on_dask if scheduler is not None else _run_locally
-            target = scheduler if scheduler is not None else jobs
-            for record in execute(pending, target):
+            finished = (
+                _run_on_dask(pending, scheduler)
+                if scheduler is not None
+                else _run_locally(pending, jobs)
+            )
+            for record in finished:
                 write_record(out_dir, record)
                 bar.update(1)
     records = tuple(read_record(out_dir, run) or {} for run in sweep.runs)
@@ -425,7 +428,7 @@ def run_sweep(
     return SweepOutcome(records, already_done, len(pending), csv_path, md_path)
 
 
-def _run_locally(pending: Sequence[SweepRun], jobs: Any) -> Iterator[dict[str, Any]]:
+def _run_locally(pending: Sequence[SweepRun], jobs: int | None) -> Iterator[dict[str, Any]]:
     workers = min(jobs or os.cpu_count() or 1, len(pending))
     context = multiprocessing.get_context("spawn")
     executor = ProcessPoolExecutor(max_workers=workers, mp_context=context)
@@ -439,7 +442,7 @@ def _run_locally(pending: Sequence[SweepRun], jobs: Any) -> Iterator[dict[str, A
         executor.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_on_dask(pending: Sequence[SweepRun], address: Any) -> Iterator[dict[str, Any]]:
+def _run_on_dask(pending: Sequence[SweepRun], address: str) -> Iterator[dict[str, Any]]:
     try:
         from dask.distributed import Client, as_completed
     except ImportError:

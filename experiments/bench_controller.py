@@ -31,6 +31,10 @@ What is measured, on each robot, on the default ``hinge-panel`` scenario (robot 
    update and predict, the orientation follower, the rest of the rule and rate limits, the
    kinematics, the QP build, the QP solve and the integration (instance-level wrappers,
    in a separate run, so their small overhead does not touch the numbers above).
+5. **memory** (panda, else the first robot): peak resident memory (``ru_maxrss``) of a
+   fresh process that runs ``simulate()`` for 60 s of simulated time at 1 kHz (60 000
+   cycles, ``stop_on_completion`` off) with the log streamed to ``log.csv``, next to the
+   same process's peak after imports and set-up, before the run (``--quick``: 3 s).
 
 The machine is shared and noisy, so every measurement is repeated ``--repeats`` times
 (default 3), interleaved (predforce OSQP, daqp, simulate, breakdown, pink, then again), and
@@ -56,6 +60,7 @@ import json
 import math
 import os
 import platform
+import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -76,7 +81,6 @@ from predforce.scenario import Scenario, load_scenario
 
 # The closed loop's own helpers, so the timed cycle is the one simulate() runs.
 from predforce.simulation import (
-    _DelayLine,
     _generator,
     _setup,
     robot_base_pose,
@@ -100,6 +104,24 @@ except ImportError as _error:  # pink is the optional 'bench' extra
 
 SCENARIO_NAME = "hinge-panel"
 QUICK_CYCLES = 300
+MEMORY_RUN_S, QUICK_MEMORY_RUN_S = 60.0, 3.0
+# Runs in a fresh interpreter: prints the peak RSS [kB] before and after a logged run.
+_MEMORY_CHILD = """
+import resource, sys, tempfile
+from pathlib import Path
+from predforce.scenario import load_scenario
+from predforce.simulation import _setup, simulate
+scenario = load_scenario(sys.argv[1]).with_overrides(
+    robot=sys.argv[2], duration_s=float(sys.argv[3]), stop_on_completion=False
+)
+_setup(scenario)
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+with tempfile.TemporaryDirectory() as folder:
+    result = simulate(scenario, out_dir=Path(folder))
+    log_bytes = (Path(folder) / "log.csv").stat().st_size
+after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(before, after, result.metrics["cycles"], log_bytes)
+"""
 PREDFORCE_SOLVERS = ("osqp", "daqp")
 # predforce's OSQP tolerances (see predforce.control.qp.solvers.OsqpSolver).
 TIGHT_OSQP_OPTIONS = {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 4000, "polishing": False}
@@ -231,8 +253,8 @@ def run_closed_loop(
     )
     rate = RateLimit(scenario.max_command_speed_m_per_s, scenario.max_command_rate_rad_per_s)
     max_step_m, max_turn_rad = rate.max_step_m(dt_s), rate.max_turn_rad(dt_s)
-    delay_cycles = round(scenario.delay_s / dt_s)
-    downlink, uplink = _DelayLine(delay_cycles), _DelayLine(delay_cycles)
+    if scenario.delay_s != 0.0:
+        raise PredforceError("the benchmark times the controller without link delay")
     model, data = robot.model, robot.model.createData()
     q = setup.q_start.copy()
     pin.framesForwardKinematics(model, data, q)
@@ -284,13 +306,13 @@ def run_closed_loop(
         p_act = state.point
         rotation_grasp = state.rotation @ setup.grasp_rotation0
         p_meas = p_act + rng.normal(0.0, noise_m, 3) if noise_m > 0 else p_act
-        measurement = downlink.push(Measurement(t_s, p_meas, rotation_grasp))
+        measurement = Measurement(t_s, p_meas, rotation_grasp)
         t0 = clock()
         target = generator.target(measurement)
         p_sent = step_toward(p_sent, target.p_target, max_step_m)
         rotation_sent = turn_toward(rotation_sent, target.rotation_target, max_turn_rad)
         t1 = clock()
-        p_received, rotation_received = uplink.push((p_sent, rotation_sent))
+        p_received, rotation_received = p_sent, rotation_sent
         t2 = clock()
         result = controller.step(q, p_received, rotation_received, dt_s)
         t3 = clock()
@@ -355,6 +377,24 @@ def sim_throughput(scenario: Scenario, cycles: int) -> tuple[float, int]:
         return result.metrics["cycles"] / result.metrics["wall_time_s"], result.metrics["cycles"]
     (k0, t0), (k1, t1) = marks[0], marks[-1]
     return (k1 - k0) / ((t1 - t0) * 1e-9), result.metrics["cycles"]
+
+
+def peak_memory(robot: str, duration_s: float) -> dict[str, float]:
+    """Peak RSS [MB] of a fresh process before and after a logged ``simulate()`` run."""
+    completed = subprocess.run(
+        [sys.executable, "-c", _MEMORY_CHILD, SCENARIO_NAME, robot, str(duration_s)],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+        check=True,
+    )
+    before_kb, after_kb, cycles, log_bytes = completed.stdout.split()[-4:]
+    return {
+        "setup_peak_mb": int(before_kb) / 1024,
+        "run_peak_mb": int(after_kb) / 1024,
+        "cycles": int(cycles),
+        "log_mb": int(log_bytes) / 2**20,
+    }
 
 
 # ----------------------------------------------------------------------------- pink
@@ -699,6 +739,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             "plant step, the delay lines and logging."
         )
         print()
+    memory_robot = "panda" if "panda" in args.robots else args.robots[0]
+    memory_s = QUICK_MEMORY_RUN_S if args.quick else MEMORY_RUN_S
+    memory = peak_memory(memory_robot, memory_s)
+    print(f"## Memory: {memory_s:g} s at 1 kHz with logging ({memory_robot})")
+    print()
+    print("| cycles | peak RSS after set-up MB | peak RSS of the run MB | log.csv MB |")
+    print("|---|---|---|---|")
+    print(
+        f"| {memory['cycles']} | {memory['setup_peak_mb']:.0f} | {memory['run_peak_mb']:.0f} "
+        f"| {memory['log_mb']:.1f} |"
+    )
+    print()
+    summary.setdefault(memory_robot, {})["peak_rss_mb_logged_run"] = _round(
+        memory["run_peak_mb"], 0
+    )
     if notes:
         print("## Notes")
         print()

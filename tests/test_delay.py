@@ -34,9 +34,7 @@ def test_zero_delay_is_transparent() -> None:
 
 
 @settings(max_examples=50, deadline=None)
-@given(
-    jitter=st.floats(0.0, 0.05), loss=st.floats(0.0, 0.5), seed=st.integers(0, 1000)
-)
+@given(jitter=st.floats(0.0, 0.05), loss=st.floats(0.0, 0.5), seed=st.integers(0, 1000))
 def test_jitter_and_loss_never_go_back_in_time(jitter: float, loss: float, seed: int) -> None:
     link = Link(0.01, initial=-1, jitter_s=jitter, loss=loss, rng=np.random.default_rng(seed))
     last = -1
