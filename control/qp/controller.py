@@ -125,8 +125,8 @@ class ArmController:
         self._regularisation = self.posture_task.weight + self.damping_task.weight
         self._posture_scale = self.posture_task.weight * self.posture_task.gain
         self._regularisation_eye = np.eye(n) * self._regularisation
-        self._sqrt_w = self.frame_task._sqrt_w[:, None].copy()
-        self._sqrt_w_position_only = self.frame_task._sqrt_w_position_only[:, None].copy()
+        self._task_weights = (self.frame_task._sqrt_w**2)[:, None]
+        self._task_weights_position_only = (self.frame_task._sqrt_w_position_only**2)[:, None]
         self._q_limits = np.stack((robot.q_min, robot.q_max))
         self._v_max = self.velocity_limit.v_max
         self._v_min = -self._v_max
@@ -163,27 +163,28 @@ class ArmController:
         config._update_unchecked(q)
         inv_dt = 1.0 / dt_s
         twist = self._twist
-        linear = (p_target_world - config.tool_position) * inv_dt
-        speed = math.sqrt(linear @ linear)
+        twist[:3] = p_target_world - config.tool_position
+        twist[:3] *= inv_dt
+        speed = math.sqrt(twist[:3].dot(twist[:3]))
         if speed > self.max_tool_speed_m_per_s:
-            linear *= self.max_tool_speed_m_per_s / speed
-        twist[:3] = linear
+            twist[:3] *= self.max_tool_speed_m_per_s / speed
         if rotation_target_world is not None:
-            angular = pin.log3(rotation_target_world.dot(config.tool_rotation.T)) * inv_dt
-            rate = math.sqrt(angular @ angular)
+            twist[3:] = pin.log3(rotation_target_world.dot(config.tool_rotation.T))
+            twist[3:] *= inv_dt
+            rate = math.sqrt(twist[3:].dot(twist[3:]))
             if rate > self.max_tool_rate_rad_per_s:
-                angular *= self.max_tool_rate_rad_per_s / rate
-            twist[3:] = angular
-            sqrt_w = self._sqrt_w
+                twist[3:] *= self.max_tool_rate_rad_per_s / rate
+            weights = self._task_weights
         else:
             twist[3:] = 0.0
-            sqrt_w = self._sqrt_w_position_only
-        Jw = config.tool_jacobian * sqrt_w
-        JwT = Jw.T
-        H = JwT @ Jw
+            weights = self._task_weights_position_only
+        # H = J^T W J + (w_q + lambda) I,  c = w_q k_q (q - q_home) - J^T W xi_d.
+        J = config.tool_jacobian
+        WJ = J * weights
+        H = J.T.dot(WJ)
         H += self._regularisation_eye
         c = (q - self.q_home) * self._posture_scale
-        c -= JwT @ (twist * sqrt_w[:, 0])
+        c -= twist.dot(WJ)
         # One finiteness check of c covers every input: a NaN or inf anywhere in q, the
         # target or the rotation propagates into the Jacobian or the twist, hence into c
         # (0 * NaN is NaN, so zero weights do not hide it). H comes from J alone.
