@@ -88,7 +88,7 @@ class Scenario:
     assist_tolerance_ratio: float = 0.1
     delay_jitter_s: float = 0.0
     packet_loss: float = 0.0
-    delay_compensation: bool = True
+    delay_compensation: bool = False
     generator_placement: str = "ground"
 
     def with_overrides(self, **overrides: Any) -> Scenario:

@@ -337,9 +337,12 @@ def simulate(
     nq = robot.nq
     a0 = 23 + nq  # first assist column
     deflection = np.zeros(6)
-    # The assist station feeds the operator and the compensated ground generator every
-    # cycle; otherwise its cues are only logged (and drawn), refreshed every few cycles.
-    cue_every = 1 if (manual or station_target or observer is not None) else CUE_LOG_EVERY
+    # The assist station feeds the operator and the compensated ground generator, and its
+    # pairing matters under delay: then it runs every cycle. Otherwise (no delay, no
+    # operator, no viewer) its cues are only logged, refreshed every few cycles.
+    cue_every = (
+        1 if (manual or station_target or delay_s > 0 or observer is not None) else CUE_LOG_EVERY
+    )
     loop_start = time.perf_counter()
     pace = source is not None and source.live
     try:

@@ -2,16 +2,16 @@
 
 The predictive-force rule in automatic mode on the hinged panel and the coilable mast
 (Panda) with the round-trip delay 0-7 s (``delay_s``, one way, is half of it), 60 s of
-simulated time. Reported per case: completed, time to complete, normal_force_ratio,
+simulated time, in three variants: the generator on the ground (every measurement and
+command crosses the link) with and without delay compensation, and on board (its loop
+closes locally). Reported per case: completed, progress, time to complete, normal_force_ratio,
 tangent_force_error_ratio and peak force.
 
-Variants compare set-ups in one run: ``--variant NAME:KEY=VALUE[,KEY=VALUE...]``
-(repeatable; dotted keys, YAML values) adds one column group per variant, e.g.
-``--variant comp:delay_compensation=true --variant plain:delay_compensation=false``
-once the scenario has that field. ``--set KEY=VALUE`` applies to every run. Without
-variants the scenario defaults run as they are. The manual mode at these delays is
-study 4's (not here yet). Writes ``table.md``/``table.csv`` and ``delay.png``. 14 runs
-per variant; about 1 minute per variant on 2 cores.
+``--variant NAME:KEY=VALUE[,KEY=VALUE...]`` (repeatable; dotted keys, YAML values)
+replaces the default variants, e.g. ``--variant plain:delay_compensation=false``;
+``--set KEY=VALUE`` applies to every run. The manual mode at these delays belongs to
+study 4 (not here yet). Writes ``table.md``/``table.csv`` and ``delay.png``. 14 runs per
+variant; about 2.5 minutes for the three on 2 cores.
 
     python experiments/study_delay.py [--out results/study_delay] [--variant ...] [--set ...]
 """
@@ -34,8 +34,15 @@ from predforce.errors import ConfigError
 SCENARIOS = ("hinge-panel", "coilable-mast")
 ROUND_TRIP_S = (0.0, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0)
 DURATION_S = 60.0
+#: (name, overrides): where the automatic generator runs, and the ground loop's compensation
+DEFAULT_VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("ground, compensated", {"generator_placement": "ground", "delay_compensation": True}),
+    ("ground, uncompensated", {"generator_placement": "ground", "delay_compensation": False}),
+    ("onboard", {"generator_placement": "onboard"}),
+)
 METRICS = (
     ("completed", "done"),
+    ("progress", "progress"),
     ("duration_s", "time [s]"),
     ("normal_force_ratio", "normal ratio"),
     ("tangent_force_error_ratio", "tangent err ratio"),
@@ -79,7 +86,7 @@ def main() -> None:
     common: dict[str, Any] = {}
     for text in args.set:
         common.update(parse_assignments(text, "--set"))
-    variants = [parse_variant(v) for v in args.variant] or [("as is", {})]
+    variants = [parse_variant(v) for v in args.variant] or list(DEFAULT_VARIANTS)
     results: dict[tuple[str, str, float], dict[str, Any]] = {}
     for index, (name, overrides) in enumerate(variants):
         for scenario in SCENARIOS:
@@ -88,16 +95,12 @@ def main() -> None:
             for point, record in run_grid(spec, folder, args.jobs, args.resume):
                 results[(name, scenario, 2.0 * point["delay_s"])] = record
     names = [name for name, _ in variants]
-    headers = ["path", "round trip [s]"]
-    headers += [f"{h} ({n})" if len(names) > 1 else h for n in names for _, h in METRICS]
+    headers = ["path", "round trip [s]", "variant", *(h for _, h in METRICS)]
     rows = [
-        [
-            scenario,
-            rt,
-            *(metric(results[(n, scenario, rt)], key) for n in names for key, _ in METRICS),
-        ]
+        [scenario, rt, name, *(metric(results[(name, scenario, rt)], key) for key, _ in METRICS)]
         for scenario in SCENARIOS
         for rt in ROUND_TRIP_S
+        for name in names
     ]
     table = write_table(args.out, "table", headers, rows)
     if common:
@@ -113,20 +116,20 @@ def main() -> None:
 def plot(
     results: Mapping[tuple[str, str, float], dict[str, Any]], names: Sequence[str], path: Path
 ) -> None:
-    """Normal force ratio and time to complete vs round-trip delay."""
+    """Normal force ratio and progress vs round-trip delay."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
     for name in names:
         for scenario in SCENARIOS:
             label = scenario if len(names) == 1 else f"{scenario} ({name})"
             records = [results[(name, scenario, rt)] for rt in ROUND_TRIP_S]
             ratio = [metric(r, "normal_force_ratio") for r in records]
-            time_s = [metric(r, "duration_s") if metric(r, "completed") else None for r in records]
-            for ax, ys in zip(axes, (ratio, time_s), strict=True):
+            progress = [metric(r, "progress") for r in records]
+            for ax, ys in zip(axes, (ratio, progress), strict=True):
                 xs = [x for x, y in zip(ROUND_TRIP_S, ys, strict=True) if y is not None]
                 ax.plot(xs, [y for y in ys if y is not None], "o-", ms=3, label=label)
     axes[0].set_ylabel("normal force ratio")
     axes[0].set_yscale("log")
-    axes[1].set_ylabel("time to complete [s] (not completed: no point)")
+    axes[1].set_ylabel(f"progress after {DURATION_S:g} s (1 = deployed)")
     for ax in axes:
         ax.set_xlabel("round-trip delay [s]")
         ax.grid(alpha=0.3, which="both")

@@ -12,7 +12,7 @@ The claim tested: the predictive-force rule's cross-path force (normal_force_rat
 flat, <= 0.05, over the whole error range, while the model-based method's grows with the
 error. Prints one table (the three methods side by side per path and error) and writes
 ``table.md``/``table.csv``, ``normal_force_ratio.png`` and ``peak_force.png`` into the
-results folder. 117 runs through the sweep runner; about 3 minutes on 2 cores.
+results folder. 117 runs through the sweep runner; about 5 minutes on 2 cores.
 
     python experiments/study_model_error.py [--out results/study_model_error] [--jobs 2]
 """
