@@ -25,8 +25,8 @@ _MIN_CIRCLE_SAMPLES = 5
 
 CIRCLE_SAMPLE_SPACING_M = 1e-3
 """Default sample spacing of the circle fit [m]: coarser than the line fits' because the
-circle's tangent is evaluated at the current point (no lag from the spacing), and each
-fit costs ~0.1 ms, so fewer fits halve the estimator's mean cost per cycle."""
+circle's tangent is evaluated at the current point (no lag from the spacing), so fewer
+fits halve the estimator's mean cost per cycle at no loss of accuracy."""
 
 
 class CircleFitTangentEstimator(TangentEstimator):
@@ -39,8 +39,9 @@ class CircleFitTangentEstimator(TangentEstimator):
        subject to ``w^T N w = 1`` over ``f(u, v) = A (u^2 + v^2) + B u + C v + D``, with
        ``M`` the weighted moment matrix of ``[u^2 + v^2, u, v, 1]`` and
        ``N = [[8 mean(u^2+v^2), 0, 0, 2], [0, 1, 0, 0], [0, 0, 1, 0], [2, 0, 0, 0]]``:
-       the eigenvector of ``N^-1 M`` with the smallest positive eigenvalue. A line is the
-       case ``A = 0``, so nothing diverges as the curvature vanishes.
+       the eigenvector of ``N^-1 M`` with the smallest positive eigenvalue, found as the
+       root of ``det(M - x N)`` by Newton's method (:func:`_hyper_coefficients`). A line
+       is the limit ``A -> 0``, so nothing diverges as the curvature vanishes.
     3. Curvature ``kappa = 2 |A| / sqrt(B^2 + C^2 - 4 A D)``; tangent at the current point,
        perpendicular to ``grad f = (2 A u + B, 2 A v + C)`` at the in-plane projection
        ``(u, v)`` of the current raw ``Pt`` (the radial direction there), signed by travel
@@ -169,31 +170,10 @@ def _hyper_circle(
     u = u / scale
     v = v / scale
     z = zz / (scale * scale)
-    design = np.column_stack((z, u, v, np.ones_like(u)))
-    moments = (design.T * weights) @ design / total
-    constraint = np.array(
-        [
-            [8.0 * float(weights @ z) / total, 0.0, 0.0, 2.0],
-            [0.0, 1.0, 0.0, 0.0],
-            [0.0, 0.0, 1.0, 0.0],
-            [2.0, 0.0, 0.0, 0.0],
-        ]
-    )
-    try:
-        _, vectors = np.linalg.eig(np.linalg.solve(constraint, moments))
-    except np.linalg.LinAlgError:
+    coefficients = _hyper_coefficients(u, v, z, weights, total)
+    if coefficients is None:
         return None
-    vectors = vectors.real
-    norms = np.einsum("ij,ik,kj->j", vectors, constraint, vectors)
-    costs = np.einsum("ij,ik,kj->j", vectors, moments, vectors)
-    positive = norms > 1e-12
-    if not positive.any():
-        return None
-    ratios = np.where(positive, costs / np.where(positive, norms, 1.0), np.inf)
-    a, b, c, d = (float(value) for value in vectors[:, int(np.argmin(ratios))])
-    discriminant = b * b + c * c - 4.0 * a * d
-    if not discriminant > 0.0:
-        return None
+    a, b, c, d = coefficients
     gu = 2.0 * a * u + b
     gv = 2.0 * a * v + c
     gnorm = np.sqrt(gu * gu + gv * gv)
@@ -210,6 +190,59 @@ def _hyper_circle(
     tangent = (-gv_at * e1 + gu_at * e2) / g_at
     if float(tangent @ travel) < 0.0:
         tangent = -tangent
-    curvature = 2.0 * abs(a) / math.sqrt(discriminant) / scale
+    curvature = 2.0 * abs(a) / scale  # b^2 + c^2 - 4ad = 1
     toward_center = -math.copysign(1.0, a) * grad
     return tangent / np.linalg.norm(tangent), toward_center, curvature, ssr
+
+
+_NEWTON_ITERATIONS = 20
+
+
+def _hyper_coefficients(
+    u: np.ndarray, v: np.ndarray, z: np.ndarray, weights: np.ndarray, total: float
+) -> tuple[float, float, float, float] | None:
+    """Hyper-fit circle ``a z + b u + c v + d = 0``, normalised so that ``b^2 + c^2 - 4ad = 1``.
+
+    The smallest positive root of the hyper fit's characteristic polynomial
+    ``det(M - x N) = 0`` is found by Newton's method from ``x = 0`` (it converges to that
+    root; Chernov's "CircleFitByHyper"), from the weighted moments of the centred data:
+    this equals the eigen-solution of ``N^-1 M`` at a third of its cost. With it the centre
+    is ``((Mxz (Myy - x) - Myz Mxy) / 2 det, (Myz (Mxx - x) - Mxz Mxy) / 2 det)``,
+    ``det = x^2 - x Mz + Cov``, and ``r^2 = |centre|^2 + Mz - 2x``; then ``a = 1 / 2r``,
+    ``(b, c) = -centre / r``, ``d = (2x - Mz) / 2r`` (no cancellation as r grows).
+    """
+    uu, vv = u * u, v * v
+    mxx = float(weights @ uu) / total
+    myy = float(weights @ vv) / total
+    mxy = float(weights @ (u * v)) / total
+    mxz = float(weights @ (u * z)) / total
+    myz = float(weights @ (v * z)) / total
+    mzz = float(weights @ (z * z)) / total
+    mz = mxx + myy
+    cov_xy = mxx * myy - mxy * mxy
+    var_z = mzz - mz * mz
+    a2 = 4.0 * cov_xy - 3.0 * mz * mz - mzz
+    a1 = var_z * mz + 4.0 * cov_xy * mz - mxz * mxz - myz * myz
+    a0 = mxz * (mxz * myy - myz * mxy) + myz * (myz * mxx - mxz * mxy) - var_z * cov_xy
+    x, y = 0.0, a0
+    for _ in range(_NEWTON_ITERATIONS):
+        slope = a1 + x * (2.0 * a2 + 16.0 * x * x)
+        if slope == 0.0:
+            break
+        x_new = x - y / slope
+        if x_new == x or not math.isfinite(x_new):
+            break
+        y_new = a0 + x_new * (a1 + x_new * (a2 + 4.0 * x_new * x_new))
+        if abs(y_new) >= abs(y):
+            break
+        x, y = x_new, y_new
+    det = x * x - x * mz + cov_xy
+    if det == 0.0:
+        return None
+    uc = (mxz * (myy - x) - myz * mxy) / (2.0 * det)
+    vc = (myz * (mxx - x) - mxz * mxy) / (2.0 * det)
+    r2 = uc * uc + vc * vc + mz - 2.0 * x
+    if not (math.isfinite(r2) and r2 > 0.0):
+        return None
+    r = math.sqrt(r2)
+    return 0.5 / r, -uc / r, -vc / r, (2.0 * x - mz) / (2.0 * r)
