@@ -35,9 +35,24 @@ the drive direction (unit, device frame) and its signed amount [m]; ``*_ok`` the
 flags; ``defl_*`` the device deflections; ``device_ok`` 0 on a cycle with a device event."""
 
 
+HYBRID_COLUMNS = ("switch_state", "handover", "sup_action", "sup_event")
+"""Hybrid operation, after the assist: ``switch_state`` the command switch's state
+(``predforce.control.switch.SwitchState``: 1 start, 2 carry, 3 discontinuity, 4 end,
+5 operator, 6 safety; 0 outside hybrid mode), ``handover`` the weight of the incoming source
+in a handover (1 when none), ``sup_action`` the supervisor's action (0 none, 1 relax,
+2 hold, 3 stop) and ``sup_event`` the trigger that began this cycle (0 none, else
+``predforce.control.supervisor.CAUSES.index(cause) + 1``)."""
+
+
 def log_columns(nq: int) -> tuple[str, ...]:
     """Column names: the contract's columns, then q0..q{nq-1}, then predforce's extras."""
-    return BASE_COLUMNS + tuple(f"q{i}" for i in range(nq)) + EXTRA_COLUMNS + ASSIST_COLUMNS
+    return (
+        BASE_COLUMNS
+        + tuple(f"q{i}" for i in range(nq))
+        + EXTRA_COLUMNS
+        + ASSIST_COLUMNS
+        + HYBRID_COLUMNS
+    )
 
 
 class RunLog:

@@ -20,10 +20,11 @@ from predforce.errors import ConfigError
 from predforce.robots.paths import path_from_spec
 from predforce.robots.registry import ROBOT_NAMES
 
-MODES = ("auto", "model-based", "force-accommodation", "manual")
+MODES = ("auto", "model-based", "force-accommodation", "manual", "hybrid")
 OPERATORS = ("assisted", "unassisted", "gamepad", "keyboard", "spacemouse")
 PLACEMENTS = ("ground", "onboard")
 ESTIMATORS = ("displacement", "window", "circle")
+SUPERVISOR_PROFILES = ("lab-arm", "space-truss")
 SOLVERS = ("osqp", "daqp", "quadprog")
 DEFAULT_SCENARIO = "hinge-panel"
 
@@ -90,6 +91,24 @@ class Scenario:
     packet_loss: float = 0.0
     delay_compensation: bool = False
     generator_placement: str = "ground"
+    hybrid_dead_band: float = 0.1
+    """Hybrid: device deflection below which SHARED ignores the operator (fraction)."""
+    handover_time_s: float = 0.3
+    """Hybrid: blend time of a change of command source [s]."""
+    switch_min_travel_m: float = 0.01
+    """Hybrid: travel before SHARED, at the start and after a discontinuity [m]."""
+    switch_kink_rate_deg_per_s: float = 90.0
+    """Hybrid: tangent turn rate taken as a kink [deg/s]."""
+    supervisor_profile: str = "lab-arm"
+    """Hybrid: default limits of the safety supervisor (predforce.control.supervisor)."""
+    force_limit_n: float | None = None
+    """Hybrid: supervisor force limit [N] (None: the profile's)."""
+    torque_limit_n_m: float | None = None
+    """Hybrid: supervisor torque limit [N m] (None: the profile's)."""
+    stale_timeout_s: float | None = None
+    """Hybrid: longest time without a new Pt before the supervisor holds [s]."""
+    jam_at_s_m: float | None = None
+    """Fault injection: the truss jams (stops for good) at this arc length [m]."""
 
     def with_overrides(self, **overrides: Any) -> Scenario:
         """A copy with some fields replaced (``None`` values are ignored), re-validated."""
@@ -120,6 +139,16 @@ _SIMPLE_NUMBERS: dict[str, tuple[float, float, bool]] = {
     "assist_tolerance_ratio": (0.0, 10.0, True),
     "delay_jitter_s": (0.0, 60.0, False),
     "packet_loss": (0.0, 0.9, False),
+    "hybrid_dead_band": (0.0, 0.99, False),
+    "handover_time_s": (0.0, 10.0, False),
+    "switch_min_travel_m": (0.0, 1.0, False),
+    "switch_kink_rate_deg_per_s": (0.0, 1e5, True),
+}
+_OPTIONAL_NUMBERS: dict[str, tuple[float, float, bool]] = {
+    "force_limit_n": (0.0, 1e5, True),
+    "torque_limit_n_m": (0.0, 1e5, True),
+    "stale_timeout_s": (0.0, 1e4, True),
+    "jam_at_s_m": (0.0, 1e4, False),
 }
 
 
@@ -192,6 +221,13 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     for name, (lo, hi, excl) in _SIMPLE_NUMBERS.items():
         if name in data:
             kwargs[name] = _number(data[name], name, lo, hi, excl)
+    for name, (lo, hi, excl) in _OPTIONAL_NUMBERS.items():
+        if data.get(name) is not None:
+            kwargs[name] = _number(data[name], name, lo, hi, excl)
+    if "supervisor_profile" in data:
+        kwargs["supervisor_profile"] = _choice(
+            data["supervisor_profile"], "supervisor_profile", SUPERVISOR_PROFILES
+        )
     for name in ("name", "description"):
         if name in data:
             if not isinstance(data[name], str):

@@ -34,6 +34,7 @@ from predforce.control.assist import AssistCues, AssistStation, DeviceMapping, S
 from predforce.control.delay import CommandHistory, Link, SentCommand, Telemetry
 from predforce.control.devices.base import InputSource
 from predforce.control.filtering import PointFilter
+from predforce.control.hybrid import HybridCommander
 from predforce.control.modes import (
     CommandGenerator,
     CommandTarget,
@@ -46,6 +47,9 @@ from predforce.control.modes.manual import RateControl
 from predforce.control.operators import AssistedOperator, OperatorParams, UnassistedOperator
 from predforce.control.qp import ArmController, solve_ik
 from predforce.control.rule import RateLimit, step_toward, turn_toward
+from predforce.control.scripted_operator import HybridOperator
+from predforce.control.supervisor import SafetySupervisor, supervisor_limits
+from predforce.control.switch import CommandSwitch, SwitchParams
 from predforce.control.tangent import TangentEstimator, make_estimator
 from predforce.errors import ConfigError, UnreachableError
 from predforce.metrics import compute_metrics
@@ -53,7 +57,7 @@ from predforce.robots.model_error import perturb_path_spec
 from predforce.robots.paths import ConstraintPath, path_from_spec
 from predforce.robots.registry import Robot, load_robot
 from predforce.robots.truss import TrussPlant
-from predforce.runlog import RunLog
+from predforce.runlog import ASSIST_COLUMNS, RunLog
 from predforce.scenario import Scenario, scenario_to_dict
 
 REACH_CHECK_SAMPLES = 9
@@ -170,7 +174,7 @@ def _generator(scenario: Scenario, setup: _Setup) -> CommandGenerator | None:
     initial_tangent = _initial_tangent(scenario, setup)
     if scenario.mode == "manual":
         return None
-    if scenario.mode == "auto":
+    if scenario.mode in ("auto", "hybrid"):
         return PredictiveForceGenerator(
             _estimator(scenario, setup),
             scenario.target_force_n,
@@ -266,9 +270,12 @@ def simulate(
     link_rng = np.random.default_rng([scenario.seed, 1])
     generator = _generator(scenario, setup)
     manual = scenario.mode == "manual"
+    hybrid = scenario.mode == "hybrid"
     onboard = scenario.generator_placement == "onboard" and generator is not None
-    if manual and source is None:
+    if (manual or hybrid) and source is None:
         source = make_source(scenario, np.random.default_rng([scenario.seed, 2]))
+        if hybrid and scenario.operator in ("assisted", "unassisted"):
+            source = HybridOperator(source, scenario.target_force_n / scenario.stiffness_n_per_m)
     rate_control = RateControl(
         min(scenario.manual_max_speed_m_per_s, scenario.max_command_speed_m_per_s),
         scenario.max_command_rate_rad_per_s,
@@ -279,6 +286,7 @@ def simulate(
         damping_n_s_per_m=scenario.damping_n_s_per_m,
         friction_n=scenario.friction_n,
         latch_release_force_n=scenario.latch_release_force_n,
+        jam_at_s_m=scenario.jam_at_s_m,
     )
     rate = RateLimit(scenario.max_command_speed_m_per_s, scenario.max_command_rate_rad_per_s)
     max_step_m, max_turn_rad = rate.max_step_m(dt_s), rate.max_turn_rad(dt_s)
@@ -319,7 +327,6 @@ def simulate(
         target_force_n=scenario.target_force_n,
         stiffness_n_per_m=stiffness,
         rotational_stiffness_n_m_per_rad=k_rot,
-        uplink_delay_s=delay_s,
         compensate=scenario.delay_compensation,
         force_tolerance_n=scenario.assist_tolerance_ratio * scenario.target_force_n,
         torque_tolerance_n_m=scenario.assist_tolerance_ratio
@@ -341,8 +348,13 @@ def simulate(
     # pairing matters under delay: then it runs every cycle. Otherwise (no delay, no
     # operator, no viewer) its cues are only logged, refreshed every few cycles.
     cue_every = (
-        1 if (manual or station_target or delay_s > 0 or observer is not None) else CUE_LOG_EVERY
+        1
+        if (manual or hybrid or station_target or delay_s > 0 or observer is not None)
+        else CUE_LOG_EVERY
     )
+    h0 = a0 + len(ASSIST_COLUMNS)  # first hybrid column
+    row[h0:] = 0.0
+    commander = _hybrid_commander(scenario, generator, robot, q, source) if hybrid else None
     loop_start = time.perf_counter()
     pace = source is not None and source.live
     try:
@@ -372,11 +384,27 @@ def simulate(
                 p_manual, rotation_manual = rate_control.step(
                     p_sent, rotation_sent, reading, view.device_to_command, dt_s
                 )
-                target = CommandTarget(p_manual, rotation_manual, view.tangent, view.tangent_valid)
+                if commander is not None:
+                    measured = (t_s, p_meas, rotation_grasp) if onboard else telemetry[:3]
+                    target = commander.target(
+                        t_s,
+                        p_sent,
+                        rotation_sent,
+                        (p_manual, rotation_manual),
+                        reading,
+                        Measurement(*measured),
+                        view,
+                        state.latched,
+                        state.at_end,
+                    )
+                else:
+                    target = CommandTarget(
+                        p_manual, rotation_manual, view.tangent, view.tangent_valid
+                    )
             elif station_target:
                 target = CommandTarget(
                     view.target_command(p_sent, scenario.target_force_n, stiffness),
-                    telemetry.rotation_act,
+                    view.rotation_ahead,
                     view.tangent,
                     view.tangent_valid,
                 )
@@ -415,7 +443,12 @@ def simulate(
             row[20 + nq : a0] = torque
             if refresh_cues:
                 _assist_row(row, a0, view, deflection, device_ok)
-            log.append(scenario.mode, row)
+            if commander is not None:
+                commander.observe(force, torque, q, result.success)
+                row[h0:] = commander.log_values()
+                log.append(commander.source.value, row)
+            else:
+                log.append(scenario.mode, row)
             if observer is not None:
                 observer(
                     CycleState(
@@ -436,7 +469,9 @@ def simulate(
                 )
             if progress is not None and k % 100 == 0:
                 progress(k, total_cycles)
-            if scenario.stop_on_completion and state.s_m >= 0.99 * length_m:
+            if scenario.stop_on_completion and (
+                commander.finished(t_s) if commander is not None else state.s_m >= 0.99 * length_m
+            ):
                 break
             plant.step(force, torque, dt_s)
     except BaseException as error:
@@ -459,12 +494,14 @@ def simulate(
             "interrupt_reason": interrupted,
             "wall_time_s": time.perf_counter() - wall_start,
             "loop_cycles_per_s": len(log) / loop_s if loop_s > 0 else None,
-            "operator": scenario.operator if manual else None,
+            "operator": scenario.operator if manual or hybrid else None,
             "packets_lost": downlink.lost + uplink.lost,
             "device_events": len(events),
             "events": events[:100],
         }
     )
+    if commander is not None:
+        metrics.update(commander.summary())
     if out_dir is not None:
         _write_json_atomic(out_dir / "metrics.json", metrics)
         _write_json_atomic(out_dir / "scenario.json", scenario_to_dict(scenario))
@@ -474,6 +511,39 @@ def simulate(
     if failure is not None:
         raise failure
     return result_obj
+
+
+def _hybrid_commander(
+    scenario: Scenario,
+    generator: CommandGenerator | None,
+    robot: Robot,
+    q0: np.ndarray,
+    source: InputSource | None,
+) -> HybridCommander:
+    """The switch, generator and supervisor of a hybrid run."""
+    if not isinstance(generator, PredictiveForceGenerator):
+        raise ConfigError("mode", scenario.mode, "hybrid needs the predictive-force generator")
+    params = SwitchParams(
+        dead_band=scenario.hybrid_dead_band,
+        handover_time_s=scenario.handover_time_s,
+        min_travel_m=scenario.switch_min_travel_m,
+        reengage_travel_m=scenario.switch_min_travel_m,
+        kink_rate_deg_per_s=scenario.switch_kink_rate_deg_per_s,
+    )
+    limits = supervisor_limits(
+        scenario.supervisor_profile,
+        force_limit_n=scenario.force_limit_n,
+        torque_limit_n_m=scenario.torque_limit_n_m,
+        stale_timeout_s=scenario.stale_timeout_s,
+    )
+    return HybridCommander(
+        CommandSwitch(params, scenario.target_force_n, scenario.dt_s),
+        generator,
+        SafetySupervisor(limits, robot.q_min, robot.q_max),
+        scenario.stiffness_n_per_m,
+        q0.copy(),
+        notify=getattr(source, "observe_switch", None),
+    )
 
 
 def _assist_row(

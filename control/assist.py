@@ -27,7 +27,13 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from predforce.control.delay import CommandHistory, PointSpeed, Telemetry
+from predforce.control.delay import (
+    AdmittanceFit,
+    AdvanceModel,
+    CommandHistory,
+    RotationRate,
+    Telemetry,
+)
 from predforce.control.rule import decompose
 from predforce.control.tangent import TangentEstimator
 from predforce.errors import ConfigError
@@ -166,6 +172,8 @@ class StationView(NamedTuple):
         ahead_m: how far ahead the tangent was predicted [m].
         cues: the marks, in the device frame at the current time.
         device_to_command: ``R_dc`` used for the marks (3x3).
+        rotation_ahead: the grasp orientation predicted for the arrival time:
+            ``rotation_act`` turned by the rotation per metre seen so far times ``ahead_m``.
     """
 
     t_meas_s: float
@@ -178,6 +186,7 @@ class StationView(NamedTuple):
     ahead_m: float
     cues: AssistCues
     device_to_command: np.ndarray
+    rotation_ahead: np.ndarray
 
     def target_command(self, p_cmd_now: np.ndarray, target_force_n: float, fp: float) -> np.ndarray:
         """The command that satisfies every translation mark: ``Pc + Dd T - D``."""
@@ -189,13 +198,21 @@ class AssistStation:
 
     Per cycle, with ``Pt_m`` measured at ``t_m`` under the command of stamp ``c``:
 
-        D_m    = Pc(c) - Pt_m                              (paired)
-        lead   = t_now - t_m + uplink_delay_s,   ahead = max(v . T_m, 0) lead
+        D_m    = Pc(c) - Pt_m                              (paired: the real F / fp)
+        F_t    = fp D_m . T_m  ->  AdmittanceFit           (v = g (F_t - f), online)
+        ahead  = s(latest) - s(c)                           (AdvanceModel: commands in flight)
         T_a    = estimator.predict(ahead)
         D      = D_m + (Pc_now - Pc(c)) - ahead (T_m + T_a) / |T_m + T_a|
+        R_a    = exp(w ahead) R_m                          (RotationRate w [rad/m])
 
-    i.e. the command now minus where Pt will be when it arrives. Without compensation,
-    ``D = Pc_now - Pt_m`` and ``T = T_m``.
+    i.e. the command now minus where Pt will be when it arrives, the advance predicted
+    from the commands already sent (a Smith predictor), not from the measured speed.
+    Without compensation, ``D = Pc_now - Pt_m`` and ``T = T_m``.
+
+    Args:
+        max_admittance: gain limit of the fitted admittance [m / (N s)].
+        max_offset_ratio: the model's force offset is clamped to this times ``|Fd| / fp``
+            (bounds what a wrong early fit can release as predicted motion).
     """
 
     def __init__(
@@ -207,11 +224,11 @@ class AssistStation:
         target_force_n: float,
         stiffness_n_per_m: float,
         rotational_stiffness_n_m_per_rad: float,
-        uplink_delay_s: float,
         compensate: bool,
         force_tolerance_n: float,
         torque_tolerance_n_m: float,
-        speed_window_s: float = 0.1,
+        max_admittance: float = 0.05,
+        max_offset_ratio: float = 2.0,
     ) -> None:
         self.estimator = estimator
         self.mapping = mapping
@@ -219,12 +236,25 @@ class AssistStation:
         self.target_force_n = target_force_n
         self.stiffness_n_per_m = stiffness_n_per_m
         self.rotational_stiffness = rotational_stiffness_n_m_per_rad
-        self.uplink_delay_s = uplink_delay_s
         self.compensate = compensate
         self.force_tolerance_n = force_tolerance_n
         self.torque_tolerance_n_m = torque_tolerance_n_m
-        self._speed = PointSpeed(speed_window_s)
+        self.admittance = AdmittanceFit(max_admittance=max_admittance)
+        self.model = AdvanceModel(
+            stiffness_n_per_m,
+            history.horizon_s,
+            max_offset_ratio * target_force_n / stiffness_n_per_m,
+        )
+        self._modelled_stamp = -math.inf
+        self._model_on = False
+        self.rotation_rate = RotationRate()
         self._last_t_meas = -math.inf
+
+    def _advance_model(self, tangent: np.ndarray) -> None:
+        """Feed the commands sent since the last cycle to the advance model."""
+        for command in self.history.since(self._modelled_stamp):
+            self.model.advance(command, tangent, self.admittance)
+            self._modelled_stamp = command.stamp_s
 
     def update(self, t_s: float, telemetry: Telemetry) -> StationView:
         """Process the telemetry held at ``t_s`` against the command history."""
@@ -234,21 +264,35 @@ class AssistStation:
             self._last_t_meas = telemetry.t_s
         else:
             estimate = self.estimator.estimate
-        velocity = self._speed.update(telemetry.t_s, p_act)
         latest = self.history.latest
         in_force = self.history.at(telemetry.command_stamp_s)
         d_paired = in_force.p_cmd - p_act
         tangent, ahead_m = estimate.tangent, 0.0
         if self.compensate:
-            lead_s = max(0.0, t_s - telemetry.t_s + self.uplink_delay_s)
-            ahead_m = max(0.0, float(velocity @ estimate.tangent)) * lead_s
+            self.admittance.update(
+                telemetry.t_s,
+                p_act,
+                estimate.tangent,
+                self.stiffness_n_per_m * float(d_paired @ estimate.tangent),
+            )
+            if not self._model_on and self.admittance.admittance > 0.0:
+                # The fit has just become usable: start the model from the measured offset
+                # (what it held while g = 0 is not a state of the plant).
+                self._model_on = True
+                self.model.reset_offset(
+                    float((d_paired + latest.p_cmd - in_force.p_cmd) @ estimate.tangent)
+                )
+            self.rotation_rate.update(p_act, telemetry.rotation_act)
+            self._advance_model(estimate.tangent)
+            ahead_m = self.model.ahead_m(telemetry.command_stamp_s)
             if ahead_m > 0.0:
                 tangent = self.estimator.predict(ahead_m)
             chord, _ = _unit(estimate.tangent + tangent)
             d = d_paired + (latest.p_cmd - in_force.p_cmd) - ahead_m * chord
         else:
             d = latest.p_cmd - p_act
-        rotation_error = pin.log3(latest.rotation_cmd @ telemetry.rotation_act.T)
+        rotation_ahead = self.rotation_rate.ahead(telemetry.rotation_act, ahead_m)
+        rotation_error = pin.log3(latest.rotation_cmd @ rotation_ahead.T)
         mapping = self.mapping.rotation_at(t_s)
         cues = compute_cues(
             d,
@@ -272,4 +316,5 @@ class AssistStation:
             ahead_m,
             cues,
             mapping,
+            rotation_ahead,
         )

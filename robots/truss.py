@@ -13,6 +13,7 @@ with friction ``f_c`` [N] and damping ``b`` [N s/m]. Latches (``path.latches_s``
 when a step would carry ``s`` forward across a latch, ``s`` stops at the latch and
 the latch engages; while engaged the point holds as long as ``Q <= latch_release_force_n``;
 once ``Q`` exceeds it the latch releases and the same step moves normally.
+A jam (``jam_at_s_m``, fault injection) stops forward motion at that ``s`` for good.
 """
 
 from __future__ import annotations
@@ -79,6 +80,8 @@ class TrussPlant:
         friction_n: Coulomb friction ``f_c`` [N], >= 0.
         latch_release_force_n: generalized force above which an engaged latch
             releases [N], >= 0.
+        jam_at_s_m: arc length where the truss jams: no forward motion past it, ever
+            (None: no jam).
 
     Raises:
         ConfigError: a non-path ``path`` or an invalid parameter.
@@ -90,6 +93,7 @@ class TrussPlant:
         damping_n_s_per_m: float,
         friction_n: float,
         latch_release_force_n: float = 20.0,
+        jam_at_s_m: float | None = None,
     ) -> None:
         if not isinstance(path, ConstraintPath):
             raise ConfigError("path", path, "expected a ConstraintPath")
@@ -108,6 +112,7 @@ class TrussPlant:
         self._release = release
         self._length = path.length_m
         self._latches = tuple(sorted(path.latches_s))
+        self._jam = None if jam_at_s_m is None else as_finite_float(jam_at_s_m, "jam_at_s_m")
         self.reset(0.0)
 
     @property
@@ -191,6 +196,8 @@ class TrussPlant:
                     s_new = latch
                     self._latched = True
                     break
+            if self._jam is not None and s_new > self._jam >= s_old:
+                s_new = self._jam
         self._s = s_new
         self._state = self._make_state((s_new - s_old) / dt, q_gen, Fn)
         return self._state

@@ -1,0 +1,257 @@
+"""The safety supervisor of hybrid operation: checks every cycle, whatever the source.
+
+Triggers, their cause names and the safe reaction (``Action``):
+
+=================== ====================================================== ==========
+cause               condition                                              reaction
+=================== ====================================================== ==========
+force_limit         ``|F| > force_limit_n``                                RELAX
+torque_limit        ``|tau| > torque_limit_n_m``                           RELAX
+joint_margin        a joint within ``joint_margin_rad`` of its limit       STOP
+qp_failure          the joint-velocity QP failed this cycle                HOLD
+estimate_invalid    automation in use and the tangent invalid for longer   HOLD
+                    than ``estimate_timeout_s``
+stale_measurement   no new Pt received for longer than ``stale_timeout_s`` HOLD
+emergency_stop      the stop button                                        STOP
+=================== ====================================================== ==========
+
+- **RELAX**: the target becomes the measured Pt (zero force) and the measured grasp
+  orientation (zero torque), reached under the command rate limit; the switch is handed
+  to MANUAL. It ends when ``|F|`` and ``|tau|`` are below ``release_ratio`` times their
+  limits.
+- **HOLD**: the command stays where it is (no new motion) while the condition lasts.
+- **STOP**: a held command that stays held until the end of the run (a protective or
+  emergency stop; a real system is reset by a person).
+
+Each trigger (its first cycle, not every cycle it lasts) is an :class:`Event` with its
+cause and a detail text. The force, torque, joints and QP checks belong next to the arm
+(on board); the staleness check uses the arrival of new telemetry at the station.
+
+Default limits (``PROFILES``):
+
+- **lab-arm** (a Franka Panda-class arm on a bench): force 20 N, torque 25 N m. These are
+  libfranka's example ``setDefaultBehavior`` Cartesian collision thresholds
+  (``{20, 20, 20, 25, 25, 25}`` N / N m for x, y, z, rx, ry, rz; joint torque thresholds
+  ``{20, 20, 18, 18, 16, 14, 12}`` N m), and well below ISO/TS 15066 Annex A's
+  quasi-static contact limits for a person (lowest: face 65 N; hand/fingers 140 N; chest
+  140 N; transient contact may be twice these). Stale telemetry after 0.05 s (50 cycles
+  at 1 kHz on a local bus), an invalid estimate tolerated 0.5 s, joint margin 0.02 rad.
+- **space-truss** (a deployable truss moved over a link of seconds): our choice, not a
+  standard: force 25 N and torque 5 N m (2.5 times the 10 N working force, so a jam is
+  caught before a strut or hinge of a light deployable truss is loaded far beyond its
+  working force); stale telemetry after 2 s (a ground link with seconds of delay and
+  jitter drops packets routinely); an invalid estimate tolerated 2 s; joint margin
+  0.05 rad.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from enum import IntEnum
+from typing import NamedTuple
+
+import numpy as np
+
+from predforce.errors import ConfigError
+
+
+class Action(IntEnum):
+    """The supervisor's reaction (its value is the ``sup_action`` log column)."""
+
+    NONE = 0
+    RELAX = 1
+    HOLD = 2
+    STOP = 3
+
+
+CAUSES = (
+    "force_limit",
+    "torque_limit",
+    "joint_margin",
+    "qp_failure",
+    "estimate_invalid",
+    "stale_measurement",
+    "emergency_stop",
+)
+"""Trigger names; ``CAUSES.index(cause) + 1`` is the ``sup_event`` log column (0: none)."""
+
+_REACTION = {
+    "force_limit": Action.RELAX,
+    "torque_limit": Action.RELAX,
+    "joint_margin": Action.STOP,
+    "qp_failure": Action.HOLD,
+    "estimate_invalid": Action.HOLD,
+    "stale_measurement": Action.HOLD,
+    "emergency_stop": Action.STOP,
+}
+
+
+@dataclass(frozen=True)
+class SupervisorLimits:
+    """Limits of the supervisor (see the module doc for the profiles' sources).
+
+    Attributes:
+        force_limit_n: largest force magnitude [N].
+        torque_limit_n_m: largest torque magnitude [N m].
+        release_ratio: RELAX ends below this fraction of the limits.
+        joint_margin_rad: smallest distance of a joint from its limit [rad].
+        stale_timeout_s: longest time without a new Pt [s].
+        estimate_timeout_s: longest time with an invalid tangent while automated [s].
+    """
+
+    force_limit_n: float
+    torque_limit_n_m: float
+    release_ratio: float = 0.5
+    joint_margin_rad: float = 0.02
+    stale_timeout_s: float = 0.05
+    estimate_timeout_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name, value in vars(self).items():
+            if not (math.isfinite(value) and value > 0.0):
+                raise ConfigError(f"supervisor.{name}", value, "must be finite and > 0")
+        if self.release_ratio >= 1.0:
+            raise ConfigError("supervisor.release_ratio", self.release_ratio, "must be < 1")
+
+
+PROFILES: dict[str, SupervisorLimits] = {
+    "lab-arm": SupervisorLimits(20.0, 25.0),
+    "space-truss": SupervisorLimits(
+        25.0, 5.0, joint_margin_rad=0.05, stale_timeout_s=2.0, estimate_timeout_s=2.0
+    ),
+}
+
+
+def supervisor_limits(profile: str, **overrides: float | None) -> SupervisorLimits:
+    """The limits of a profile, with the given (not None) fields replaced.
+
+    Raises:
+        ConfigError: an unknown profile or an invalid value.
+    """
+    if profile not in PROFILES:
+        raise ConfigError("supervisor_profile", profile, f"valid: {', '.join(PROFILES)}")
+    return replace(PROFILES[profile], **{k: v for k, v in overrides.items() if v is not None})
+
+
+class Event(NamedTuple):
+    """One trigger of the supervisor."""
+
+    t_s: float
+    cause: str
+    action: Action
+    detail: str
+
+    def __str__(self) -> str:
+        return f"t={self.t_s:.3f} s: supervisor {self.cause} ({self.detail}) -> {self.action.name}"
+
+
+class SupervisorInput(NamedTuple):
+    """What the supervisor checks in one cycle.
+
+    Attributes:
+        t_s: time [s].
+        force_n: the applied force (3,) [N].
+        torque_n_m: the applied torque (3,) [N m].
+        q: joint positions.
+        qp_ok: the last QP succeeded.
+        t_meas_s: measurement time of the newest telemetry Pt [s].
+        automated: an automatic source (AUTO, SHARED) is in use.
+        tangent_valid: the estimator's tangent is valid.
+        emergency_stop: the stop button is pressed.
+    """
+
+    t_s: float
+    force_n: np.ndarray
+    torque_n_m: np.ndarray
+    q: np.ndarray
+    qp_ok: bool
+    t_meas_s: float
+    automated: bool
+    tangent_valid: bool
+    emergency_stop: bool
+
+
+class SafetySupervisor:
+    """Runs the checks of the module doc; reports the action to take this cycle.
+
+    Args:
+        limits: the limits.
+        q_min, q_max: joint limits of the arm.
+    """
+
+    def __init__(self, limits: SupervisorLimits, q_min: np.ndarray, q_max: np.ndarray) -> None:
+        self.limits = limits
+        self.q_min = np.asarray(q_min, dtype=float)
+        self.q_max = np.asarray(q_max, dtype=float)
+        self.events: list[Event] = []
+        self.action = Action.NONE
+        self._active: set[str] = set()
+        self._relaxing = False
+        self._stopped: str | None = None
+        self._last_t_meas = -math.inf
+        self._last_new_s = 0.0
+        self._invalid_since_s: float | None = None
+
+    def _conditions(self, inp: SupervisorInput) -> dict[str, str]:
+        lim = self.limits
+        found: dict[str, str] = {}
+        force = float(np.linalg.norm(inp.force_n))
+        torque = float(np.linalg.norm(inp.torque_n_m))
+        if force > lim.force_limit_n:
+            found["force_limit"] = f"|F| = {force:.1f} N > {lim.force_limit_n:g} N"
+        if torque > lim.torque_limit_n_m:
+            found["torque_limit"] = f"|tau| = {torque:.2f} N m > {lim.torque_limit_n_m:g} N m"
+        margin = np.minimum(inp.q - self.q_min, self.q_max - inp.q)
+        joint = int(np.argmin(margin))
+        if margin[joint] < lim.joint_margin_rad:
+            found["joint_margin"] = f"joint {joint} {margin[joint]:.3f} rad from its limit"
+        if not inp.qp_ok:
+            found["qp_failure"] = "joint-velocity QP failed"
+        if inp.automated and not inp.tangent_valid:
+            if self._invalid_since_s is None:
+                self._invalid_since_s = inp.t_s
+            if inp.t_s - self._invalid_since_s > lim.estimate_timeout_s:
+                found["estimate_invalid"] = (
+                    f"tangent invalid for {inp.t_s - self._invalid_since_s:.2f} s"
+                )
+        else:
+            self._invalid_since_s = None
+        if inp.t_meas_s > self._last_t_meas:
+            self._last_t_meas, self._last_new_s = inp.t_meas_s, inp.t_s
+        elif inp.t_s - self._last_new_s > lim.stale_timeout_s:
+            found["stale_measurement"] = f"no new Pt for {inp.t_s - self._last_new_s:.3f} s"
+        if inp.emergency_stop:
+            found["emergency_stop"] = "stop button"
+        return found
+
+    def check(self, inp: SupervisorInput) -> tuple[Action, list[Event]]:
+        """The action for this cycle and the events that began this cycle."""
+        found = self._conditions(inp)
+        new = [
+            Event(inp.t_s, cause, _REACTION[cause], detail)
+            for cause, detail in found.items()
+            if cause not in self._active
+        ]
+        self._active = set(found)
+        self.events.extend(new)
+        for event in new:
+            if event.action == Action.STOP and self._stopped is None:
+                self._stopped = event.cause
+            if event.action == Action.RELAX:
+                self._relaxing = True
+        if self._relaxing:
+            lim = self.limits
+            self._relaxing = (
+                float(np.linalg.norm(inp.force_n)) > lim.release_ratio * lim.force_limit_n
+                or float(np.linalg.norm(inp.torque_n_m)) > lim.release_ratio * lim.torque_limit_n_m
+            )
+        if self._stopped is not None:
+            self.action = Action.STOP
+        elif self._relaxing:
+            self.action = Action.RELAX
+        elif any(_REACTION[c] == Action.HOLD for c in found):
+            self.action = Action.HOLD
+        else:
+            self.action = Action.NONE
+        return self.action, new
