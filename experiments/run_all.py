@@ -38,6 +38,8 @@ README_FIGURES = {
     "study_robots/robots.png": "robots.png",
     "compare_modes/normal_force.png": "compare_modes.png",
     "default_run/plot.png": "default_run.png",
+    "manual_assist/manual_assist.png": "manual_assist.png",
+    "manual_assist/manual_assist.csv": "manual_assist.csv",
 }
 JOBS_SCRIPTS = ("study_model_error", "study_estimators", "study_delay", "study_robots")
 
@@ -70,6 +72,11 @@ def main() -> None:
         if name in JOBS_SCRIPTS and args.jobs is not None:
             command += ["--jobs", str(args.jobs)]
         run(command)
+    if not args.only:
+        # Hybrid writes experiments/figures/hybrid.png itself; the manual-assist grid
+        # takes ~13 min on 2 cores (its figure is copied below).
+        run([python, str(EXPERIMENTS / "hybrid.py")])
+        run([python, str(EXPERIMENTS / "manual_assist.py"), "--out", "results/manual_assist"])
     if not args.no_bench and not args.only:
         report = RESULTS / "bench_controller" / "report.md"
         run([python, str(EXPERIMENTS / "bench_controller.py")], log_path=report)
