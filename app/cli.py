@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 from collections.abc import Sequence
@@ -220,6 +221,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PredforceError as error:
         print(f"predforce: error: {error}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader went away (e.g. `predforce scenarios | head`): not an error.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         print("predforce: interrupted; log.csv and metrics.json were written", file=sys.stderr)
         return 130
