@@ -9,6 +9,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from predforce.control.operators import OPERATOR_MODELS
 from predforce.errors import PredforceError
 from predforce.scenario import (
     MODES,
@@ -145,7 +146,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"viewer: {live.web_url}", flush=True)
     try:
         # A person at the keyboard or pad drives in real time: no progress bar on the tty.
-        person = scenario.mode == "manual" and scenario.operator not in ("assisted", "unassisted")
+        person = scenario.mode == "manual" and scenario.operator not in OPERATOR_MODELS
         with tqdm(total=total, unit="cycle", disable=args.quiet or person, leave=False) as bar:
 
             def progress(cycle: int, _total: int) -> None:

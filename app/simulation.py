@@ -44,7 +44,12 @@ from predforce.control.modes import (
     PredictiveForceGenerator,
 )
 from predforce.control.modes.manual import RateControl
-from predforce.control.operators import AssistedOperator, OperatorParams, UnassistedOperator
+from predforce.control.operators import (
+    OPERATOR_MODELS,
+    AssistedOperator,
+    OperatorParams,
+    UnassistedOperator,
+)
 from predforce.control.qp import ArmController, solve_ik
 from predforce.control.rule import RateLimit, step_toward, turn_toward
 from predforce.control.scripted_operator import HybridOperator
@@ -127,6 +132,17 @@ def build_paths(scenario: Scenario) -> tuple[ConstraintPath, ConstraintPath]:
         scenario.path, error.axis_tilt_deg, error.radius_error_ratio, error.offset_m
     )
     return nominal, path_from_spec(true_spec, field="path (with model_error)")
+
+
+def build_plant(scenario: Scenario, true_path: ConstraintPath) -> TrussPlant:
+    """The truss plant of a scenario on its true path."""
+    return TrussPlant(
+        true_path,
+        damping_n_s_per_m=scenario.damping_n_s_per_m,
+        friction_n=scenario.friction_n,
+        latch_release_force_n=scenario.latch_release_force_n,
+        jam_at_s_m=scenario.jam_at_s_m,
+    )
 
 
 def _setup(scenario: Scenario) -> _Setup:
@@ -212,7 +228,7 @@ def make_source(scenario: Scenario, rng: np.random.Generator) -> InputSource:
         DeviceUnavailableError: a real device (or its library) is missing.
     """
     rate = scenario.max_command_rate_rad_per_s
-    if scenario.operator in ("assisted", "unassisted"):
+    if scenario.operator in OPERATOR_MODELS:
         params = OperatorParams()
         if scenario.operator == "assisted":
             return AssistedOperator(
@@ -274,20 +290,14 @@ def simulate(
     onboard = scenario.generator_placement == "onboard" and generator is not None
     if (manual or hybrid) and source is None:
         source = make_source(scenario, np.random.default_rng([scenario.seed, 2]))
-        if hybrid and scenario.operator in ("assisted", "unassisted"):
+        if hybrid and scenario.operator in OPERATOR_MODELS:
             source = HybridOperator(source, scenario.target_force_n / scenario.stiffness_n_per_m)
     rate_control = RateControl(
         min(scenario.manual_max_speed_m_per_s, scenario.max_command_speed_m_per_s),
         scenario.max_command_rate_rad_per_s,
     )
     controller = ArmController(robot, solver=scenario.solver)
-    plant = TrussPlant(
-        true_path,
-        damping_n_s_per_m=scenario.damping_n_s_per_m,
-        friction_n=scenario.friction_n,
-        latch_release_force_n=scenario.latch_release_force_n,
-        jam_at_s_m=scenario.jam_at_s_m,
-    )
+    plant = build_plant(scenario, true_path)
     rate = RateLimit(scenario.max_command_speed_m_per_s, scenario.max_command_rate_rad_per_s)
     max_step_m, max_turn_rad = rate.max_step_m(dt_s), rate.max_turn_rad(dt_s)
     point_filter = PointFilter(dt_s, scenario.measurement_noise_m)

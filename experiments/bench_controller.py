@@ -76,13 +76,13 @@ from predforce.control.qp import ArmController
 from predforce.control.rule import RateLimit, step_toward, turn_toward
 from predforce.errors import PredforceError
 from predforce.robots.registry import ROBOT_NAMES, load_robot
-from predforce.robots.truss import TrussPlant
 from predforce.scenario import Scenario, load_scenario
 
 # The closed loop's own helpers, so the timed cycle is the one simulate() runs.
 from predforce.simulation import (
     _generator,
     _setup,
+    build_plant,
     robot_base_pose,
     simulate,
 )
@@ -245,12 +245,7 @@ def run_closed_loop(
     rng = np.random.default_rng(scenario.seed)
     generator = _generator(scenario, setup)
     controller = ArmController(robot, solver=solver)
-    plant = TrussPlant(
-        setup.true_path,
-        damping_n_s_per_m=scenario.damping_n_s_per_m,
-        friction_n=scenario.friction_n,
-        latch_release_force_n=scenario.latch_release_force_n,
-    )
+    plant = build_plant(scenario, setup.true_path)
     rate = RateLimit(scenario.max_command_speed_m_per_s, scenario.max_command_rate_rad_per_s)
     max_step_m, max_turn_rad = rate.max_step_m(dt_s), rate.max_turn_rad(dt_s)
     if scenario.delay_s != 0.0:

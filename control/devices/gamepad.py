@@ -61,7 +61,6 @@ class Gamepad(InputDevice):
         self.index = index
         self._joystick = None
         self._armed = False
-        self._connected_once = False
         self._connect()
 
     def _connect(self) -> None:
@@ -70,7 +69,6 @@ class Gamepad(InputDevice):
             self._joystick = joystick.Joystick(self.index)
             self._joystick.init()
             self._armed = False
-            self._connected_once = True
 
     @staticmethod
     def _raw(pad: object) -> tuple[np.ndarray, Buttons]:

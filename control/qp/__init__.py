@@ -6,7 +6,7 @@ from predforce.control.qp.ik import solve_ik
 from predforce.control.qp.limits import Bounds, ConfigurationLimit, VelocityLimit, intersect_bounds
 from predforce.control.qp.problem import QPProblem
 from predforce.control.qp.solvers import SOLVER_NAMES, QPResult, QPSolver, make_solver
-from predforce.control.qp.tasks import DampingTask, FrameTask, Objective, PostureTask
+from predforce.control.qp.tasks import DampingTask, FrameTask, PostureTask
 
 __all__ = [
     "SOLVER_NAMES",
@@ -16,7 +16,6 @@ __all__ = [
     "ConfigurationLimit",
     "DampingTask",
     "FrameTask",
-    "Objective",
     "PostureTask",
     "QPProblem",
     "QPResult",

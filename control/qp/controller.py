@@ -125,8 +125,8 @@ class ArmController:
         self._regularisation = self.posture_task.weight + self.damping_task.weight
         self._posture_scale = self.posture_task.weight * self.posture_task.gain
         self._regularisation_eye = np.eye(n) * self._regularisation
-        self._task_weights = (self.frame_task._sqrt_w**2)[:, None]
-        self._task_weights_position_only = (self.frame_task._sqrt_w_position_only**2)[:, None]
+        self._task_weights = self.frame_task.weights()[:, None]
+        self._task_weights_position_only = self.frame_task.weights(with_orientation=False)[:, None]
         self._q_limits = np.stack((robot.q_min, robot.q_max))
         self._v_max = self.velocity_limit.v_max
         self._v_min = -self._v_max

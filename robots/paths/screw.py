@@ -99,7 +99,6 @@ class ScrewPath(ConstraintPath):
         self._pitch = pitch
         self._sweep = sweep
         self._b = b
-        self._rho = rho
         self._sigma = 1.0 if sweep > 0.0 else -1.0
         self._length = rho * abs(sweep)
         # Plain floats for the scalar hot path.
