@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 
@@ -31,3 +32,13 @@ class UnreachableError(PredforceError):
 def _short_repr(value: Any, limit: int = 80) -> str:
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def check_non_negative_fields(obj: Any, prefix: str, *, strictly_positive: bool = False) -> None:
+    """Raise ConfigError for the first field of a dataclass ``obj`` that is not finite and
+    ``>= 0`` (``> 0`` with ``strictly_positive``), naming it ``prefix.field``."""
+    for name, value in vars(obj).items():
+        ok = math.isfinite(value) and (value > 0.0 if strictly_positive else value >= 0.0)
+        if not ok:
+            bound = "> 0" if strictly_positive else ">= 0"
+            raise ConfigError(f"{prefix}.{name}", value, f"must be finite and {bound}")

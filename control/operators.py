@@ -48,7 +48,7 @@ import pinocchio as pin
 from predforce.control.assist import StationView, axis_angle_rotation
 from predforce.control.devices.base import DeviceInput, sanitize
 from predforce.control.rule import decompose
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_non_negative_fields
 
 OPERATOR_MODELS = ("assisted", "unassisted")
 
@@ -88,9 +88,7 @@ class OperatorParams:
     perception_noise_deg: float = 3.0
 
     def __post_init__(self) -> None:
-        for name, value in vars(self).items():
-            if not math.isfinite(value) or value < 0.0:
-                raise ConfigError(f"operator.{name}", value, "must be finite and >= 0")
+        check_non_negative_fields(self, "operator")
         if not 0.0 < self.saturation <= 1.0:
             raise ConfigError("operator.saturation", self.saturation, "must be in (0, 1]")
         if self.mental_rotation_deg_per_s <= 0.0 or self.motor_noise_time_s <= 0.0:

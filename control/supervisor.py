@@ -53,7 +53,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_non_negative_fields
 
 
 class Action(IntEnum):
@@ -108,9 +108,7 @@ class SupervisorLimits:
     estimate_timeout_s: float = 0.5
 
     def __post_init__(self) -> None:
-        for name, value in vars(self).items():
-            if not (math.isfinite(value) and value > 0.0):
-                raise ConfigError(f"supervisor.{name}", value, "must be finite and > 0")
+        check_non_negative_fields(self, "supervisor", strictly_positive=True)
         if self.release_ratio >= 1.0:
             raise ConfigError("supervisor.release_ratio", self.release_ratio, "must be < 1")
 

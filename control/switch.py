@@ -57,7 +57,7 @@ import numpy as np
 import pinocchio as pin
 
 from predforce.control.devices.base import Buttons
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_non_negative_fields
 
 
 class Source(str, Enum):
@@ -118,9 +118,7 @@ class SwitchParams:
     window_s: float = 0.1
 
     def __post_init__(self) -> None:
-        for name, value in vars(self).items():
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ConfigError(f"switch.{name}", value, "must be finite and >= 0")
+        check_non_negative_fields(self, "switch")
         if self.dead_band >= 1.0:
             raise ConfigError("switch.dead_band", self.dead_band, "must be < 1")
         if self.window_s <= 0.0:
