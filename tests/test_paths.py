@@ -380,7 +380,8 @@ def test_factory_builds_every_type() -> None:
             "pitch_m_per_rev": 0.05,
             "sweep_rad": 6.0,
         },
-        "polyline": {"type": "polyline", "points": [[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0]]},
+        # (a 90 deg corner is a kink the estimator cannot follow: see test_validation.py)
+        "polyline": {"type": "polyline", "points": [[0, 0, 0], [0.1, 0, 0], [0.2, 0.05, 0]]},
         "spline": {"type": "spline", "points": [[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0]]},
         "compound": {
             "type": "compound",

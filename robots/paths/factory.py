@@ -6,12 +6,31 @@ Accepted specs (``sweep_deg`` or ``sweep_rad``, exactly one, for hinge and screw
      sweep_deg: 90}
     {type: slide, start: [x, y, z], direction: [x, y, z], length_m: 0.3}
     {type: screw, axis_point, axis_direction, start_point, pitch_m_per_rev, sweep_deg}
-    {type: polyline, points: [[x, y, z], ...]}
-    {type: spline, points: [[x, y, z], ...]}
+    {type: polyline, points: [[x, y, z], ...]}           # optional: max_kink_deg
+    {type: spline, points: [[x, y, z], ...]}             # optional: max_kink_deg
     {type: compound, stages: [spec, ...]}
 
 Every error is a :class:`~predforce.errors.ConfigError` whose field is dotted from
 ``field``, e.g. ``path.points[2]``, ``path.stages[1].sweep_deg``, ``path.type``.
+
+Points and directions are 3 finite numbers within +-1e6; consecutive repeated points of
+a polyline or spline are dropped (a path of only repeated points is rejected: zero length).
+
+**Kinks.** The tangent estimator learns a new direction only from travel along it: at a
+corner the force stays along the old tangent until the estimate turns, so the structure
+carries ``|Fd| sin(turn)`` across the path for about a second, and from
+``acos(friction / |Fd|)`` (84 deg with the defaults) the point stalls at the corner for
+good. A polyline or spline whose direction turns by more than ``max_kink_deg``
+(:data:`MAX_KINK_DEG`, 45 deg: the turn beyond which the force across the path exceeds
+the force along it) within :data:`KINK_SPAN_M` (10 mm) of arc length is rejected, naming
+the vertex (``path.points[i]``). Measured in auto mode (panda, circle estimator, defaults):
+a single corner of 30 / 45 / 60 / 90 deg gives a peak force across the path of 5.0 / 7.1
+/ 8.7 / 10 N and a normal_force_ratio of 0.11 / 0.18 / 0.25 / stall, and a 90 deg bend
+rounded with radius 12.7 mm (45 deg per 10 mm) behaves like the 45 deg corner
+(6.8 N peak), so dense points along a curve of radius >= 13 mm pass. Where the path
+really has a corner, split it into ``compound`` stages there: a join is a latch, which
+the hybrid mode hands to the operator; or raise ``max_kink_deg`` (0 < x <= 180) in the
+path spec to accept it knowingly (e.g. in manual mode).
 """
 
 from __future__ import annotations
@@ -32,6 +51,18 @@ from predforce.robots.paths.spline import SplinePath
 #: Valid values of the ``type`` key.
 PATH_TYPES: tuple[str, ...] = ("hinge", "slide", "screw", "polyline", "spline", "compound")
 
+#: Largest accepted turn of a polyline or spline within KINK_SPAN_M of arc length [deg]
+#: (the default of the spec key ``max_kink_deg``; see the module docstring).
+MAX_KINK_DEG = 45.0
+#: Arc length within which turns add up to one kink [m]: a 90 deg bend of radius r
+#: behaves like a single corner of about ``KINK_SPAN_M / r`` rad (measured).
+KINK_SPAN_M = 0.01
+#: Most segment pairs the kink check compares (up to about 1 s); more: too many points
+#: (e.g. 100 000 points 0.1 mm apart are 1e7 pairs).
+MAX_KINK_PAIRS = 12_000_000
+#: Largest accepted |coordinate|-like scalar: lengths, pitches, sweeps.
+MAX_SCALAR = 1e6
+
 _REQUIRED: dict[str, tuple[str, ...]] = {
     "hinge": ("axis_point", "axis_direction", "start_point"),
     "slide": ("start", "direction", "length_m"),
@@ -42,6 +73,12 @@ _REQUIRED: dict[str, tuple[str, ...]] = {
 }
 _SWEEP_TYPES = ("hinge", "screw")
 _SWEEP_KEYS = ("sweep_deg", "sweep_rad")
+_OPTIONAL: dict[str, tuple[str, ...]] = {
+    "hinge": _SWEEP_KEYS,
+    "screw": _SWEEP_KEYS,
+    "polyline": ("max_kink_deg",),
+    "spline": ("max_kink_deg",),
+}
 
 
 def path_from_spec(spec: Mapping[str, Any], field: str = "path") -> ConstraintPath:
@@ -68,7 +105,7 @@ def path_from_spec(spec: Mapping[str, Any], field: str = "path") -> ConstraintPa
             f"{field}.type", kind, f"unknown path type; valid: {', '.join(PATH_TYPES)}"
         )
     required = _REQUIRED[kind]
-    allowed = {"type", *required, *(_SWEEP_KEYS if kind in _SWEEP_TYPES else ())}
+    allowed = {"type", *required, *_OPTIONAL.get(kind, ())}
     for key in spec:
         if key not in allowed:
             raise ConfigError(
@@ -91,7 +128,7 @@ def _sweep_rad(spec: Mapping[str, Any], field: str) -> tuple[float, str]:
     if len(present) != 1:
         raise ConfigError(f"{field}.sweep_deg", None, "give exactly one of sweep_deg or sweep_rad")
     key = present[0]
-    value = as_finite_float(spec[key], f"{field}.{key}")
+    value = as_finite_float(spec[key], f"{field}.{key}", MAX_SCALAR)
     return (math.radians(value) if key == "sweep_deg" else value), key
 
 
@@ -111,7 +148,7 @@ def _hinge(spec: Mapping[str, Any], field: str) -> ConstraintPath:
 
 def _screw(spec: Mapping[str, Any], field: str) -> ConstraintPath:
     sweep, key = _sweep_rad(spec, field)
-    pitch = as_finite_float(spec["pitch_m_per_rev"], f"{field}.pitch_m_per_rev")
+    pitch = as_finite_float(spec["pitch_m_per_rev"], f"{field}.pitch_m_per_rev", MAX_SCALAR)
     try:
         return ScrewPath(
             spec["axis_point"], spec["axis_direction"], spec["start_point"], pitch, sweep
@@ -121,15 +158,59 @@ def _screw(spec: Mapping[str, Any], field: str) -> ConstraintPath:
 
 
 def _slide(spec: Mapping[str, Any], field: str) -> ConstraintPath:
-    return SlidePath(spec["start"], spec["direction"], spec["length_m"])
+    length = as_finite_float(spec["length_m"], f"{field}.length_m", MAX_SCALAR)
+    return SlidePath(spec["start"], spec["direction"], length)
+
+
+def _max_kink_deg(spec: Mapping[str, Any], field: str) -> float:
+    if "max_kink_deg" not in spec:
+        return MAX_KINK_DEG
+    value = as_finite_float(spec["max_kink_deg"], f"{field}.max_kink_deg")
+    if not 0.0 < value <= 180.0:
+        raise ConfigError(f"{field}.max_kink_deg", spec["max_kink_deg"], "must be > 0 and <= 180")
+    return value
+
+
+def _check_kinks(
+    path: PolylinePath | SplinePath, spec: Mapping[str, Any], field: str
+) -> ConstraintPath:
+    """Reject a turn sharper than ``max_kink_deg`` within KINK_SPAN_M (module docstring)."""
+    limit = _max_kink_deg(spec, field)
+    if limit >= 180.0:
+        return path
+    points = spec["points"]
+    if isinstance(path, PolylinePath):
+        pairs = path.turn_pair_count(KINK_SPAN_M)
+        if pairs > MAX_KINK_PAIRS:
+            raise ConfigError(
+                f"{field}.points",
+                f"{len(points)} points",
+                f"too dense: {pairs} segment pairs within {KINK_SPAN_M * 1e3:g} mm of arc "
+                "to check for kinks; thin the points out (the estimator samples every 1 mm)",
+            )
+    a, b, angle = path.sharpest_turn(KINK_SPAN_M)
+    turn_deg = math.degrees(angle)
+    if turn_deg <= limit + 1e-6:  # (a corner of exactly the limit passes)
+        return path
+    where = "at this point" if a == b else f"between points[{a}] and points[{b}]"
+    raise ConfigError(
+        f"{field}.points[{a}]",
+        list(points[a]) if isinstance(points[a], (list, tuple)) else points[a],
+        f"the path turns {turn_deg:.1f} deg {where}, more than max_kink_deg={limit:g} within "
+        f"{KINK_SPAN_M * 1e3:g} mm of arc: the tangent estimator cannot follow it (the force "
+        "stays across the path, or the point stalls); round the corner (radius >= "
+        f"{math.ceil(1.15e3 * KINK_SPAN_M / math.radians(limit)):.0f} mm), split the path "
+        "into compound "
+        "stages there (a join is a latch), or set max_kink_deg",
+    )
 
 
 def _polyline(spec: Mapping[str, Any], field: str) -> ConstraintPath:
-    return PolylinePath(spec["points"])
+    return _check_kinks(PolylinePath(spec["points"]), spec, field)
 
 
 def _spline(spec: Mapping[str, Any], field: str) -> ConstraintPath:
-    return SplinePath(spec["points"])
+    return _check_kinks(SplinePath(spec["points"]), spec, field)
 
 
 def _compound(spec: Mapping[str, Any], field: str) -> ConstraintPath:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -36,6 +37,10 @@ FloatArray = NDArray[np.float64]
 
 #: Rotations and directions shorter than this are treated as zero [m or 1].
 EPS_LENGTH_M = 1e-9
+#: Largest accepted absolute coordinate of a point or direction, and largest scalar
+#: length [m]: far beyond any robot's reach, and small enough that squares and sums of
+#: coordinates cannot overflow to inf (which would turn into NaN tangents).
+MAX_COORDINATE_M = 1e6
 
 
 class ConstraintPath(ABC):
@@ -147,9 +152,11 @@ def as_vector3(value: Any, field: str) -> FloatArray:
         if value.dtype.kind not in "fiu":
             raise ConfigError(field, value, "expected 3 numbers [x, y, z]")
     elif isinstance(value, (list, tuple)) and any(
-        isinstance(x, (str, bytes, bool)) or x is None for x in value
+        isinstance(x, (str, bytes, bool, complex)) or x is None for x in value
     ):
-        raise ConfigError(field, value, "coordinates must be numbers (not strings/bools/null)")
+        raise ConfigError(
+            field, value, "coordinates must be real numbers (not strings/bools/null/complex)"
+        )
     try:
         arr = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -158,6 +165,8 @@ def as_vector3(value: Any, field: str) -> FloatArray:
         raise ConfigError(field, value, f"expected 3 numbers [x, y, z], got shape {arr.shape}")
     if not np.isfinite(arr).all():
         raise ConfigError(field, value, "coordinates must be finite (no NaN/inf)")
+    if float(np.abs(arr).max()) > MAX_COORDINATE_M:
+        raise ConfigError(field, value, f"coordinates must be within +-{MAX_COORDINATE_M:g}")
     return arr
 
 
@@ -171,8 +180,13 @@ def as_unit_vector3(value: Any, field: str) -> FloatArray:
 
 
 def as_points(value: Any, field: str) -> FloatArray:
-    """Validate an (N, 3) array of finite points, N >= 2; ConfigError names ``field[i]``."""
-    if isinstance(value, (str, bytes)):
+    """Validate an (N, 3) array of finite points, N >= 2; ConfigError names ``field[i]``.
+
+    Each coordinate must be a finite number (no strings, bools or null) with
+    ``|x| <= MAX_COORDINATE_M``; a flat list of numbers (``[1, 2, 3]``) or a mapping is
+    rejected as a whole (``field``), a bad row by its index (``field[i]``).
+    """
+    if isinstance(value, (str, bytes, Mapping)):
         raise ConfigError(field, value, "expected a list of [x, y, z] points")
     try:
         rows = list(value)
@@ -180,6 +194,10 @@ def as_points(value: Any, field: str) -> FloatArray:
         raise ConfigError(field, value, "expected a list of [x, y, z] points") from None
     if len(rows) < 2:
         raise ConfigError(field, value, f"need at least 2 points, got {len(rows)}")
+    if all(isinstance(row, (int, float, np.number)) for row in rows):
+        raise ConfigError(
+            field, value, "expected a list of [x, y, z] points, got a flat list of numbers"
+        )
     try:  # fast path; on any problem fall through to the row loop that names it
         fast = np.array(rows)
     except (TypeError, ValueError):
@@ -191,6 +209,7 @@ def as_points(value: Any, field: str) -> FloatArray:
         and fast.dtype.kind in "fiu"
         and fast.shape == (len(rows), 3)
         and np.isfinite(fast).all()
+        and float(np.abs(fast).max()) <= MAX_COORDINATE_M
     ):
         return fast.astype(np.float64)
     out = np.empty((len(rows), 3))
@@ -199,23 +218,70 @@ def as_points(value: Any, field: str) -> FloatArray:
     return out
 
 
-def drop_consecutive_duplicates(points: FloatArray, tol_m: float = EPS_LENGTH_M) -> FloatArray:
-    """Drop every point within ``tol_m`` of the previously kept one (order kept)."""
+def distinct_indices(points: FloatArray, tol_m: float = EPS_LENGTH_M) -> np.ndarray:
+    """Indices of the points kept when every point within ``tol_m`` of the previously
+    kept one is dropped (order kept; the first point is always kept)."""
     step = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    keep = np.concatenate([[True], step > tol_m])
+    keep = np.flatnonzero(np.concatenate([[True], step > tol_m]))
     kept = points[keep]
     if kept.shape[0] < 2 or (np.linalg.norm(np.diff(kept, axis=0), axis=1) > tol_m).all():
-        return kept
+        return keep
     idx = [0]  # rare: tiny steps that add up; redo against the last kept point
     for i in range(1, points.shape[0]):
         if float(np.linalg.norm(points[i] - points[idx[-1]])) > tol_m:
             idx.append(i)
-    return points[idx]
+    return np.array(idx)
 
 
-def as_finite_float(value: Any, field: str) -> float:
-    """Validate a finite real number (bools and strings rejected)."""
-    if isinstance(value, (bool, str, bytes)) or value is None:
+def drop_consecutive_duplicates(points: FloatArray, tol_m: float = EPS_LENGTH_M) -> FloatArray:
+    """Drop every point within ``tol_m`` of the previously kept one (order kept)."""
+    return points[distinct_indices(points, tol_m)]
+
+
+def sharpest_turn(
+    starts_m: FloatArray, ends_m: FloatArray, tangents: FloatArray, span_m: float
+) -> tuple[int, int, float]:
+    """The largest turn between two pieces of a path that are less than ``span_m`` apart.
+
+    The path is given as pieces ``k`` with unit tangent ``tangents[k]`` on the arc-length
+    interval ``[starts_m[k], ends_m[k]]`` (a polyline's segments; or tangent samples, with
+    ``starts = ends``), in order. Over every pair ``i < j`` whose gap
+    ``starts_m[j] - ends_m[i] <= span_m``, the angle between ``tangents[i]`` and
+    ``tangents[j]`` is compared; adjacent pieces (a polyline vertex) are always compared.
+
+    Returns:
+        ``(i, j, angle_rad)`` of the largest such turn; ``(0, 0, 0.0)`` for a single piece.
+    """
+    n = tangents.shape[0]
+    best_i, best_j, best_cos = 0, 0, 1.0
+    candidates = np.arange(n - 1)
+    for k in range(1, n):
+        # The gap grows with k for a fixed i: a pair out of span stays out.
+        candidates = candidates[candidates + k < n]
+        if candidates.size:
+            gap = starts_m[candidates + k] - ends_m[candidates]
+            candidates = candidates[gap <= span_m] if k > 1 else candidates
+        if not candidates.size:
+            break
+        cos = np.einsum("ij,ij->i", tangents[candidates + k], tangents[candidates])
+        m = int(np.argmin(cos))
+        if float(cos[m]) < best_cos:
+            best_i, best_j, best_cos = int(candidates[m]), int(candidates[m]) + k, float(cos[m])
+    return best_i, best_j, math.acos(min(1.0, max(-1.0, best_cos)))
+
+
+def count_pairs_within(starts_m: FloatArray, ends_m: FloatArray, span_m: float) -> int:
+    """Number of piece pairs :func:`sharpest_turn` compares (its cost)."""
+    reach = np.searchsorted(starts_m, ends_m + span_m, side="right")
+    return int(np.maximum(reach - np.arange(1, starts_m.shape[0] + 1), 0).sum())
+
+
+def as_finite_float(value: Any, field: str, limit: float | None = None) -> float:
+    """Validate a finite real number (bools, strings and complex numbers rejected),
+    with ``|x| <= limit`` when a limit is given."""
+    if isinstance(value, (bool, str, bytes, complex)) or value is None:
+        raise ConfigError(field, value, "expected a finite number")
+    if isinstance(value, (np.ndarray, np.generic)) and value.dtype.kind not in "fiu":
         raise ConfigError(field, value, "expected a finite number")
     try:
         x = float(value)
@@ -223,6 +289,8 @@ def as_finite_float(value: Any, field: str) -> float:
         raise ConfigError(field, value, "expected a finite number") from None
     if not math.isfinite(x):
         raise ConfigError(field, value, "must be finite (no NaN/inf)")
+    if limit is not None and abs(x) > limit:
+        raise ConfigError(field, value, f"must be within +-{limit:g}")
     return x
 
 

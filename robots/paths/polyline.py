@@ -8,8 +8,14 @@ cumulative lengths ``S_0 = 0, S_{i+1} = S_i + l_i`` and unit directions
 
 At a vertex the tangent is that of the segment starting there (right-continuous),
 and at ``s = L`` that of the last segment. Consecutive points closer than 1e-9 m
-to the previously kept one are dropped (duplicates carry no direction); the
-grasp orientation is constant.
+to the previously kept one are dropped silently (duplicates carry no direction;
+``vertex_indices`` tells which input points were kept); a polyline whose points are
+all the same has zero length and is rejected. The grasp orientation is constant.
+
+The geometry accepts any corner. Whether the controller can follow a corner is a
+separate question, checked where scenario paths are built
+(:func:`~predforce.robots.paths.factory.path_from_spec`, ``max_kink_deg``) with
+:meth:`PolylinePath.sharpest_turn`.
 """
 
 from __future__ import annotations
@@ -26,7 +32,9 @@ from predforce.robots.paths.path import (
     as_points,
     clamp_s,
     clamp_s_array,
-    drop_consecutive_duplicates,
+    count_pairs_within,
+    distinct_indices,
+    sharpest_turn,
 )
 
 
@@ -43,7 +51,8 @@ class PolylinePath(ConstraintPath):
 
     def __init__(self, points: ArrayLike) -> None:
         raw = as_points(points, "points")
-        verts = drop_consecutive_duplicates(raw)
+        self._kept = distinct_indices(raw)
+        verts = raw[self._kept]
         if verts.shape[0] < 2:
             raise ConfigError("points", points, "need at least 2 distinct points (zero length)")
         seg = np.diff(verts, axis=0)
@@ -72,6 +81,30 @@ class PolylinePath(ConstraintPath):
     def vertices_s(self) -> FloatArray:
         """Arc length ``S_i`` of each kept vertex [m] (copy)."""
         return self._cum.copy()
+
+    @property
+    def vertex_indices(self) -> np.ndarray:
+        """Index in the input ``points`` of each kept vertex (copy)."""
+        return self._kept.copy()
+
+    def sharpest_turn(self, span_m: float) -> tuple[int, int, float]:
+        """The largest change of direction within ``span_m`` of arc length.
+
+        Compares the directions ``d_i`` and ``d_j`` of every two segments ``i < j`` with
+        at most ``span_m`` of path between them (``S_j - S_{i+1} <= span_m``; a single
+        vertex when ``j = i + 1``), so a corner drawn with several close vertices counts
+        as one corner, while dense points along a smooth curve turn little within any span.
+
+        Returns:
+            ``(a, b, angle_rad)``: input indices (as in ``points``) of the vertices where
+            the largest turn starts and ends (``a == b`` for a single vertex), and the angle.
+        """
+        i, j, angle = sharpest_turn(self._cum[:-1], self._cum[1:], self._dirs, span_m)
+        return int(self._kept[i + 1]), int(self._kept[j]), angle
+
+    def turn_pair_count(self, span_m: float) -> int:
+        """How many segment pairs :meth:`sharpest_turn` compares for ``span_m``."""
+        return count_pairs_within(self._cum[:-1], self._cum[1:], span_m)
 
     def segment_index(self, s_m: float) -> int:
         """Index ``i`` of the segment containing ``s`` (right-continuous, last at L)."""

@@ -2,7 +2,9 @@
 
 Construction:
 
-1. Consecutive points closer than 1e-9 m to the previously kept one are dropped.
+1. Consecutive points closer than 1e-9 m to the previously kept one are dropped
+   silently (``vertex_indices`` tells which input points were kept); all the same:
+   zero length, rejected.
 2. Chord-length parameter: knots ``u_0 = 0``, ``u_{i+1} = u_i + |V_{i+1} - V_i|``.
 3. Natural cubic spline ``C(u)`` through the vertices (second derivative zero at
    both ends), per segment ``C(u) = a_i + b_i h + c_i h^2 + d_i h^3``, ``h = u - u_i``,
@@ -20,6 +22,7 @@ Then ``P(s) = C(u(s))``, ``T(s) = C'(u) / |C'(u)|`` (exactly unit), ``R(s) = I``
 from __future__ import annotations
 
 import bisect
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -31,7 +34,8 @@ from predforce.robots.paths.path import (
     as_points,
     clamp_s,
     clamp_s_array,
-    drop_consecutive_duplicates,
+    distinct_indices,
+    sharpest_turn,
 )
 
 #: Upper bound on the size of the arc-length table.
@@ -40,6 +44,10 @@ MAX_TABLE_SIZE = 100_000
 TABLE_PER_SEGMENT = 512
 #: Fewest sub-intervals per segment (for more than MAX_TABLE_SIZE / 16 segments).
 MIN_TABLE_PER_SEGMENT = 16
+#: Spacing of the tangent samples of :meth:`SplinePath.sharpest_turn` [m].
+TURN_SAMPLE_SPACING_M = 5e-4
+#: Most tangent samples of :meth:`SplinePath.sharpest_turn`.
+MAX_TURN_SAMPLES = 100_000
 
 _GL_X = np.array([-0.9061798459386640, -0.5384693101056831, 0.0, 0.5384693101056831,
                   0.9061798459386640])  # fmt: skip
@@ -99,7 +107,8 @@ class SplinePath(ConstraintPath):
 
     def __init__(self, points: ArrayLike) -> None:
         raw = as_points(points, "points")
-        verts = drop_consecutive_duplicates(raw)
+        self._kept = distinct_indices(raw)
+        verts = raw[self._kept]
         if verts.shape[0] < 2:
             raise ConfigError("points", points, "need at least 2 distinct points (zero length)")
         chords = np.linalg.norm(np.diff(verts, axis=0), axis=1)
@@ -161,6 +170,37 @@ class SplinePath(ConstraintPath):
     def vertices(self) -> FloatArray:
         """The kept (distinct) interpolated points [m] (copy)."""
         return self._vertices.copy()
+
+    @property
+    def vertex_indices(self) -> np.ndarray:
+        """Index in the input ``points`` of each kept point (copy)."""
+        return self._kept.copy()
+
+    @property
+    def vertices_s(self) -> FloatArray:
+        """Arc length of each kept point [m] (copy)."""
+        return np.append(self._s_tab[: -1 : self._K], self._length)
+
+    def sharpest_turn(
+        self, span_m: float, step_m: float = TURN_SAMPLE_SPACING_M
+    ) -> tuple[int, int, float]:
+        """The largest change of direction within ``span_m`` of arc length.
+
+        The tangent is sampled every ``step_m`` (at most :data:`MAX_TURN_SAMPLES` samples)
+        and every two samples at most ``span_m`` apart are compared (see
+        :func:`~predforce.robots.paths.path.sharpest_turn`).
+
+        Returns:
+            ``(a, b, angle_rad)``: input indices (as in ``points``) of the interpolated
+            points nearest to where the largest turn starts and ends, and its angle.
+        """
+        count = int(min(MAX_TURN_SAMPLES, math.ceil(self._length / step_m) + 1))
+        s = np.linspace(0.0, self._length, max(count, 2))
+        i, j, angle = sharpest_turn(s, s, self.tangents(s), span_m)
+        vertex_s = self.vertices_s
+        a = int(np.argmin(np.abs(vertex_s - s[i])))
+        b = int(np.argmin(np.abs(vertex_s - s[j])))
+        return int(self._kept[a]), int(self._kept[b]), angle
 
     # ------------------------------------------------------------------ scalar
     def _locate(self, s_m: float) -> tuple[int, float]:
