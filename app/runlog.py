@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import csv
 import io
+import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import TextIO
+from typing import BinaryIO
 
 import numpy as np
 
@@ -55,29 +57,58 @@ def log_columns(nq: int) -> tuple[str, ...]:
     )
 
 
+TIME_CHECK_EVERY = 32
+"""Rows between looks at the clock for the time-based flush (keeps the loop cheap)."""
+
+
 class RunLog:
     """Rows of numbers (every column but ``mode``) plus the mode of each row.
 
-    Rows are stored in a growing array and, when a file is attached, written every
-    ``flush_every`` rows and flushed, so an interrupted run leaves a readable log.
+    Rows are stored in a growing array and, when a file is attached, streamed to it: a
+    flush writes the rows not yet written when ``flush_every`` rows are pending or
+    ``flush_interval_s`` of wall time has passed since the last flush (the clock is read
+    every ``TIME_CHECK_EVERY`` rows). A flush writes whole lines only, in one unbuffered
+    write of the whole chunk, so a killed process (even SIGKILL) leaves a readable log that
+    ends with a complete row and lacks at most the last ~``flush_interval_s`` of rows. (Only
+    a SIGKILL that lands inside that write, a window of some microseconds per flush, can cut
+    it short, as Linux stops a killed write between pages: :func:`read_log_csv` then leaves
+    out the unterminated last line.)
+    ``on_flush(log)`` is called after each write to the file (the header's included), e.g.
+    to checkpoint a record of the rows written so far; :meth:`close` does not call it.
     Numbers are written with 10 significant digits.
     """
 
     def __init__(
-        self, nq: int, path: Path | None = None, flush_every: int = 1000, capacity: int = 4096
+        self,
+        nq: int,
+        path: Path | None = None,
+        flush_every: int = 1000,
+        capacity: int = 4096,
+        flush_interval_s: float = 0.05,
+        on_flush: Callable[[RunLog], None] | None = None,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.columns = log_columns(nq)
         self._numeric_width = len(self.columns) - 1
         self._data = np.empty((capacity, self._numeric_width))
         self._modes: list[str] = []
-        self._written = 0
         self._flush_every = flush_every
-        self._file: TextIO | None = None
-        if path is not None:
-            self._file = path.open("w", newline="")
-            self._file.write(",".join(self.columns) + "\n")
-            self._file.flush()
+        self._flush_interval_s = flush_interval_s
+        self._on_flush = on_flush
+        self._clock = clock
         self._row_format = "%.10g," + "%s," + ",".join(["%.10g"] * (self._numeric_width - 1))
+        # (rows in the file, bytes in the file, chunk being written: (end row, bytes) or
+        # None), replaced in one assignment so that an exception (Ctrl-C) at any point of
+        # a write leaves a state from which the next write neither loses nor repeats rows.
+        self._state: tuple[int, int, tuple[int, bytes] | None] = (0, 0, None)
+        self._file: BinaryIO | None = None
+        if path is not None:
+            self._file = path.open("wb", buffering=0)
+            self._write_all((",".join(self.columns) + "\n").encode(), 0)
+            self._state = (0, self._file.tell(), None)
+        self._flushed_at = clock()
+        if self._file is not None and on_flush is not None:
+            on_flush(self)
 
     def __len__(self) -> int:
         return len(self._modes)
@@ -89,29 +120,61 @@ class RunLog:
             self._data = np.concatenate([self._data, np.empty_like(self._data)])
         self._data[row] = values
         self._modes.append(mode)
-        if self._file is not None and row + 1 - self._written >= self._flush_every:
-            self.flush()
+        if self._file is not None:
+            pending = row + 1 - self._state[0]
+            if pending >= self._flush_every or (
+                pending % TIME_CHECK_EVERY == 0
+                and self._clock() - self._flushed_at >= self._flush_interval_s
+            ):
+                self.flush()
+
+    @property
+    def rows_written(self) -> int:
+        """Rows written to the file so far (all of them once closed; 0 without a file)."""
+        return self._state[0]
 
     def flush(self) -> None:
-        """Write the rows not yet written and flush the file."""
-        if self._file is None:
-            return
-        end = len(self._modes)
-        lines = []
-        for row in range(self._written, end):
-            values = self._data[row]
-            lines.append(self._row_format % (values[0], self._modes[row], *values[1:]))
-        if lines:
-            self._file.write("\n".join(lines) + "\n")
-        self._file.flush()
-        self._written = end
+        """Write the rows not yet written, then call ``on_flush`` if rows were written."""
+        if self._write_pending() and self._on_flush is not None:
+            self._on_flush(self)
 
     def close(self) -> None:
         """Write what is left and close the file."""
-        self.flush()
         if self._file is not None:
+            self._write_pending()
             self._file.close()
             self._file = None
+
+    def _write_pending(self) -> bool:
+        """Write the rows not yet written as one chunk of whole lines; True if any."""
+        self._flushed_at = self._clock()
+        if self._file is None:
+            return False
+        wrote = False
+        while True:
+            written, offset, chunk = self._state
+            if chunk is None:
+                end = len(self._modes)
+                if end == written:
+                    return wrote
+                lines = []
+                for row in range(written, end):
+                    values = self._data[row]
+                    lines.append(self._row_format % (values[0], self._modes[row], *values[1:]))
+                chunk = (end, ("\n".join(lines) + "\n").encode())
+                self._state = (written, offset, chunk)
+            end, data = chunk
+            # After an interrupted write the file offset says how much of the chunk is in.
+            self._write_all(data, self._file.tell() - offset)
+            self._state = (end, offset + len(data), None)
+            wrote = True
+
+    def _write_all(self, data: bytes, done: int) -> None:
+        """Write ``data[done:]`` (one write call unless the system writes short)."""
+        assert self._file is not None
+        view = memoryview(data)
+        while done < len(data):
+            done += self._file.write(view[done:])
 
     @property
     def numeric(self) -> np.ndarray:
@@ -132,8 +195,12 @@ class RunLog:
 
 
 def read_log_csv(path: Path) -> tuple[list[str], dict[str, np.ndarray], list[str]]:
-    """Read a log.csv back: (columns, numeric columns by name, mode column)."""
+    """Read a log.csv back: (columns, numeric columns by name, mode column).
+
+    Only whole lines count: a last line without its newline (a write cut short) is left out.
+    """
     text = path.read_text()
+    text = text[: text.rfind("\n") + 1]
     reader = csv.reader(io.StringIO(text))
     columns = next(reader)
     rows = [row for row in reader if row]

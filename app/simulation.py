@@ -18,12 +18,11 @@ One control cycle of length ``dt_s``, at time ``t = k dt_s``:
 
 from __future__ import annotations
 
-import json
 import math
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -62,8 +61,9 @@ from predforce.robots.model_error import perturb_path_spec
 from predforce.robots.paths import ConstraintPath, path_from_spec
 from predforce.robots.registry import Robot, load_robot
 from predforce.robots.truss import TrussPlant
+from predforce.run_record import RunRecord
 from predforce.runlog import ASSIST_COLUMNS, RunLog
-from predforce.scenario import Scenario, scenario_to_dict
+from predforce.scenario import Scenario
 
 REACH_CHECK_SAMPLES = 9
 TORQUE_TOLERANCE_ARM_M = 0.1
@@ -302,9 +302,16 @@ def simulate(
     max_step_m, max_turn_rad = rate.max_step_m(dt_s), rate.max_turn_rad(dt_s)
     point_filter = PointFilter(dt_s, scenario.measurement_noise_m)
 
-    if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    log = RunLog(robot.nq, path=out_dir / "log.csv" if out_dir is not None else None)
+    record = (  # writes scenario.json now and metrics.json as the run goes
+        RunRecord(out_dir, scenario, robot.name, partial(_metrics, scenario, setup))
+        if out_dir is not None
+        else None
+    )
+    log = RunLog(
+        robot.nq,
+        path=None if record is None else record.log_path,
+        on_flush=None if record is None else record.checkpoint,
+    )
     model, data = robot.model, robot.model.createData()
     q = setup.q_start.copy()
     pin.framesForwardKinematics(model, data, q)
@@ -508,13 +515,13 @@ def simulate(
             "packets_lost": downlink.lost + uplink.lost,
             "device_events": len(events),
             "events": events[:100],
+            "checkpoint": False,
         }
     )
     if commander is not None:
         metrics.update(commander.summary())
-    if out_dir is not None:
-        _write_json_atomic(out_dir / "metrics.json", metrics)
-        _write_json_atomic(out_dir / "scenario.json", scenario_to_dict(scenario))
+    if record is not None:
+        record.finish(metrics)
     result_obj = RunResult(
         scenario, metrics, log, robot, true_path, setup.nominal_path, metrics["wall_time_s"]
     )
@@ -587,9 +594,3 @@ def _metrics(scenario: Scenario, setup: _Setup, log: RunLog) -> dict[str, Any]:
         q_max=setup.robot.q_max,
         target_force_n=scenario.target_force_n,
     )
-
-
-def _write_json_atomic(path: Path, payload: dict[str, Any]) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(payload, indent=2) + "\n")
-    os.replace(tmp, path)
