@@ -26,6 +26,8 @@ PLACEMENTS = ("ground", "onboard")
 ESTIMATORS = ("displacement", "window", "circle")
 SUPERVISOR_PROFILES = ("lab-arm", "space-truss")
 SOLVERS = ("osqp", "daqp", "quadprog")
+START_CONFIGURATIONS = ("ik", "singular", "outside-limits")
+FREEZE_KINDS = ("stamp", "value")
 DEFAULT_SCENARIO = "hinge-panel"
 
 
@@ -49,6 +51,46 @@ class ModelError:
         return (
             self.axis_tilt_deg == 0.0 and self.radius_error_ratio == 0.0 and not any(self.offset_m)
         )
+
+
+@dataclass(frozen=True)
+class Faults:
+    """Faults injected into a simulated run (the reactions: README, Reliability).
+
+    Attributes:
+        outlier_rate: probability per cycle that the sensor reads Pt plus an offset of
+            ``outlier_size_m`` in a random direction.
+        outlier_size_m: size of an outlier [m].
+        nan_rate: probability per cycle that the sensor reads NaN.
+        freeze_at_s: the sensor stream freezes at this time [s] (None: never).
+        freeze_for_s: how long it stays frozen [s] (None: to the end of the run).
+        freeze_kind: ``stamp``: the last sample is resent with its old time stamp (a stuck
+            driver); ``value``: the last value with fresh stamps (a stuck sensor).
+        device_disconnect_at_s: the manual input device disconnects at this time [s].
+        device_reconnect_at_s: and is plugged back in at this time [s] (None: never).
+        start: the start configuration: ``ik`` (from home), ``singular`` (a singular
+            Jacobian) or ``outside-limits`` (a joint past its limit); tool at the path start.
+        start_joint: the joint put past its limit (None: the one nearest a limit).
+        start_beyond_rad: how far past the limit [rad].
+    """
+
+    outlier_rate: float = 0.0
+    outlier_size_m: float = 0.05
+    nan_rate: float = 0.0
+    freeze_at_s: float | None = None
+    freeze_for_s: float | None = None
+    freeze_kind: str = "stamp"
+    device_disconnect_at_s: float | None = None
+    device_reconnect_at_s: float | None = None
+    start: str = "ik"
+    start_joint: int | None = None
+    start_beyond_rad: float = 0.05
+
+    def frozen(self, t_s: float) -> bool:
+        """True while the sensor stream is frozen."""
+        if self.freeze_at_s is None or t_s < self.freeze_at_s:
+            return False
+        return self.freeze_for_s is None or t_s < self.freeze_at_s + self.freeze_for_s
 
 
 @dataclass(frozen=True)
@@ -99,6 +141,9 @@ class Scenario:
     """Hybrid: travel before SHARED, at the start and after a discontinuity [m]."""
     switch_kink_rate_deg_per_s: float = 90.0
     """Hybrid: tangent turn rate taken as a kink [deg/s]."""
+    supervised: bool = True
+    """Auto and manual: the supervisor's arm-side checks (force, torque, joint margin, QP,
+    stop button) act too. Hybrid is always supervised, the baselines never."""
     supervisor_profile: str = "lab-arm"
     """Hybrid: default limits of the safety supervisor (predforce.control.supervisor)."""
     force_limit_n: float | None = None
@@ -109,6 +154,12 @@ class Scenario:
     """Hybrid: longest time without a new Pt before the supervisor holds [s]."""
     jam_at_s_m: float | None = None
     """Fault injection: the truss jams (stops for good) at this arc length [m]."""
+    faults: Faults = field(default_factory=Faults)
+    """Fault injection: sensor, device and start-configuration faults."""
+    measurement_gate_m: float = 0.005
+    """Measurement guard: jump tolerance of Pt between cycles, plus 8.5 noise sigmas [m]."""
+    max_point_speed_m_per_s: float = 0.5
+    """Measurement guard: fastest plausible speed of the point of action [m/s]."""
 
     def with_overrides(self, **overrides: Any) -> Scenario:
         """A copy with some fields replaced (``None`` values are ignored), re-validated."""
@@ -143,6 +194,8 @@ _SIMPLE_NUMBERS: dict[str, tuple[float, float, bool]] = {
     "handover_time_s": (0.0, 10.0, False),
     "switch_min_travel_m": (0.0, 1.0, False),
     "switch_kink_rate_deg_per_s": (0.0, 1e5, True),
+    "measurement_gate_m": (0.0, 1.0, True),
+    "max_point_speed_m_per_s": (0.0, 100.0, True),
 }
 _OPTIONAL_NUMBERS: dict[str, tuple[float, float, bool]] = {
     "force_limit_n": (0.0, 1e5, True),
@@ -196,6 +249,53 @@ def _model_error(value: Any) -> ModelError:
         ),
         offset_m=_vector3(value.get("offset_m", [0.0, 0.0, 0.0]), "model_error.offset_m"),
     )
+
+
+_FAULT_NUMBERS: dict[str, tuple[float, float, bool]] = {
+    "outlier_rate": (0.0, 1.0, False),
+    "outlier_size_m": (0.0, 10.0, True),
+    "nan_rate": (0.0, 1.0, False),
+    "start_beyond_rad": (0.0, 1.0, True),
+}
+_FAULT_OPTIONAL_NUMBERS: dict[str, tuple[float, float, bool]] = {
+    "freeze_at_s": (0.0, 1e5, False),
+    "freeze_for_s": (0.0, 1e5, True),
+    "device_disconnect_at_s": (0.0, 1e5, False),
+    "device_reconnect_at_s": (0.0, 1e5, False),
+}
+
+
+def _faults(value: Any) -> Faults:
+    if not isinstance(value, Mapping):
+        raise ConfigError("faults", value, "must be a mapping")
+    known = set(Faults.__dataclass_fields__)
+    for key in value:
+        if key not in known:
+            raise ConfigError(f"faults.{key}", value[key], f"unknown key; valid: {sorted(known)}")
+    kwargs: dict[str, Any] = {}
+    for name, (lo, hi, excl) in _FAULT_NUMBERS.items():
+        if name in value:
+            kwargs[name] = _number(value[name], f"faults.{name}", lo, hi, excl)
+    for name, (lo, hi, excl) in _FAULT_OPTIONAL_NUMBERS.items():
+        if value.get(name) is not None:
+            kwargs[name] = _number(value[name], f"faults.{name}", lo, hi, excl)
+    if "freeze_kind" in value:
+        kwargs["freeze_kind"] = _choice(value["freeze_kind"], "faults.freeze_kind", FREEZE_KINDS)
+    if "start" in value:
+        kwargs["start"] = _choice(value["start"], "faults.start", START_CONFIGURATIONS)
+    joint = value.get("start_joint")
+    if joint is not None:
+        if isinstance(joint, bool) or not isinstance(joint, int) or joint < 0:
+            raise ConfigError("faults.start_joint", joint, "must be a joint index >= 0")
+        kwargs["start_joint"] = joint
+    faults = Faults(**kwargs)
+    reconnect = faults.device_reconnect_at_s
+    disconnect = faults.device_disconnect_at_s
+    if reconnect is not None and (disconnect is None or reconnect <= disconnect):
+        raise ConfigError(
+            "faults.device_reconnect_at_s", reconnect, "must come after device_disconnect_at_s"
+        )
+    return faults
 
 
 def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
@@ -257,7 +357,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ConfigError("seed", seed, "must be an integer >= 0")
         kwargs["seed"] = seed
-    for name in ("stop_on_completion", "delay_compensation"):
+    for name in ("stop_on_completion", "delay_compensation", "supervised"):
         if name in data:
             if not isinstance(data[name], bool):
                 raise ConfigError(name, data[name], "must be true or false")
@@ -298,6 +398,9 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     if "model_error" in data:
         error = data["model_error"]
         kwargs["model_error"] = error if isinstance(error, ModelError) else _model_error(error)
+    if "faults" in data:
+        faults = data["faults"]
+        kwargs["faults"] = faults if isinstance(faults, Faults) else _faults(faults)
     if kwargs.get("dt_s", 0.001) > kwargs.get("duration_s", 20.0):
         raise ConfigError("dt_s", kwargs.get("dt_s"), "must not exceed duration_s")
     return Scenario(**kwargs)
@@ -320,6 +423,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         if data[key] is not None:
             data[key] = list(data[key])
     data["estimator_params"] = dict(scenario.estimator_params)
+    data["faults"] = asdict(scenario.faults)
     return data
 
 

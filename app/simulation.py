@@ -32,8 +32,10 @@ import pinocchio as pin
 from predforce.control.assist import AssistCues, AssistStation, DeviceMapping, StationView
 from predforce.control.delay import CommandHistory, Link, SentCommand, Telemetry
 from predforce.control.devices.base import InputSource
+from predforce.control.devices.disconnecting import DisconnectingSource
 from predforce.control.filtering import PointFilter
 from predforce.control.hybrid import HybridCommander
+from predforce.control.measurement_guard import FAULT_REASONS, MeasurementGuard
 from predforce.control.modes import (
     CommandGenerator,
     CommandTarget,
@@ -52,7 +54,15 @@ from predforce.control.operators import (
 from predforce.control.qp import ArmController, solve_ik
 from predforce.control.rule import RateLimit, step_toward, turn_toward
 from predforce.control.scripted_operator import HybridOperator
-from predforce.control.supervisor import SafetySupervisor, supervisor_limits
+from predforce.control.supervisor import (
+    CAUSES,
+    Action,
+    SafetySupervisor,
+    SupervisorInput,
+    SupervisorLimits,
+    event_records,
+    supervisor_limits,
+)
 from predforce.control.switch import CommandSwitch, SwitchParams
 from predforce.control.tangent import TangentEstimator, make_estimator
 from predforce.errors import ConfigError, UnreachableError
@@ -60,6 +70,8 @@ from predforce.metrics import compute_metrics
 from predforce.robots.model_error import perturb_path_spec
 from predforce.robots.paths import ConstraintPath, path_from_spec
 from predforce.robots.registry import Robot, load_robot
+from predforce.robots.sensor import PointSensor
+from predforce.robots.start_configs import outside_limits_start, singular_start
 from predforce.robots.truss import TrussPlant
 from predforce.run_record import RunRecord
 from predforce.runlog import ASSIST_COLUMNS, RunLog
@@ -152,8 +164,8 @@ def _setup(scenario: Scenario) -> _Setup:
     pin.framesForwardKinematics(robot.model, data, robot.q_home)
     grasp_rotation0 = data.oMf[robot.tool_frame_id].rotation.copy()
     try:
-        q_start = solve_ik(robot, true_path.point(0.0), grasp_rotation0, q_start=robot.q_home)
-        q = q_start
+        q = solve_ik(robot, true_path.point(0.0), grasp_rotation0, q_start=robot.q_home)
+        q_start, grasp_rotation0 = _faulty_start(scenario, robot, true_path, q, grasp_rotation0)
         for s in np.linspace(0.0, true_path.length_m, REACH_CHECK_SAMPLES)[1:]:
             q = solve_ik(
                 robot, true_path.point(s), true_path.rotation(s) @ grasp_rotation0, q_start=q
@@ -163,6 +175,31 @@ def _setup(scenario: Scenario) -> _Setup:
             "path", scenario.path.get("type"), f"out of reach of robot {robot.name!r}: {error}"
         ) from None
     return _Setup(robot, nominal, true_path, q_start, grasp_rotation0)
+
+
+def _faulty_start(
+    scenario: Scenario,
+    robot: Robot,
+    true_path: ConstraintPath,
+    q_ik: np.ndarray,
+    grasp_rotation0: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(start configuration, grasp orientation) for ``faults.start``; the IK start by default.
+
+    A faulty start keeps the tool on the path start and grasps with the orientation the
+    start configuration gives, so the run starts at zero force and torque.
+    """
+    faults = scenario.faults
+    if faults.start == "ik":
+        return q_ik, grasp_rotation0
+    point = true_path.point(0.0)
+    if faults.start == "singular":
+        q = singular_start(robot, point, q_ik)
+    else:
+        q = outside_limits_start(robot, point, q_ik, faults.start_joint, faults.start_beyond_rad)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    return q, data.oMf[robot.tool_frame_id].rotation.copy()
 
 
 def _initial_tangent(scenario: Scenario, setup: _Setup) -> np.ndarray:
@@ -255,6 +292,12 @@ def make_source(scenario: Scenario, rng: np.random.Generator) -> InputSource:
     return open_device(scenario.operator)
 
 
+GATE_NOISE_SIGMAS = 8.5
+"""Jump gate allowance per noise sigma: the difference of two noisy samples has sigma
+sqrt(2) per axis, so 8.5 sigmas are 6 of its sigmas (chi with 3 degrees of freedom)."""
+FROZEN_AFTER_SAMPLES = 10
+"""A noisy sensor repeating a bit-identical point this many times is taken as frozen."""
+
 CUE_LOG_EVERY = 10
 """Cycles between refreshes of the logged assist cues when no operator or viewer uses them."""
 
@@ -292,15 +335,30 @@ def simulate(
         source = make_source(scenario, np.random.default_rng([scenario.seed, 2]))
         if hybrid and scenario.operator in OPERATOR_MODELS:
             source = HybridOperator(source, scenario.target_force_n / scenario.stiffness_n_per_m)
+    disconnect_at_s = scenario.faults.device_disconnect_at_s
+    if source is not None and disconnect_at_s is not None:
+        source = DisconnectingSource(source, disconnect_at_s, scenario.faults.device_reconnect_at_s)
     rate_control = RateControl(
         min(scenario.manual_max_speed_m_per_s, scenario.max_command_speed_m_per_s),
         scenario.max_command_rate_rad_per_s,
     )
-    controller = ArmController(robot, solver=scenario.solver)
+    controller = ArmController(  # the arm follows the command at the command's rate limit
+        robot,
+        solver=scenario.solver,
+        max_tool_speed_m_per_s=scenario.max_command_speed_m_per_s,
+        max_tool_rate_rad_per_s=scenario.max_command_rate_rad_per_s,
+    )
     plant = build_plant(scenario, true_path)
     rate = RateLimit(scenario.max_command_speed_m_per_s, scenario.max_command_rate_rad_per_s)
     max_step_m, max_turn_rad = rate.max_step_m(dt_s), rate.max_turn_rad(dt_s)
     point_filter = PointFilter(dt_s, scenario.measurement_noise_m)
+    sensor = PointSensor(
+        scenario.measurement_noise_m,
+        scenario.faults,
+        rng,
+        np.random.default_rng([scenario.seed, 3]),
+    )
+    sensor_guard, receiver_guard = _measurement_guards(scenario)
 
     record = (  # writes scenario.json now and metrics.json as the run goes
         RunRecord(out_dir, scenario, robot.name, partial(_metrics, scenario, setup))
@@ -319,7 +377,6 @@ def simulate(
     rotation_sent = data.oMf[robot.tool_frame_id].rotation.copy()
     stiffness = scenario.stiffness_n_per_m
     k_rot = scenario.rotational_stiffness_n_m_per_rad
-    noise_m = scenario.measurement_noise_m
     length_m = true_path.length_m
     delay_s = scenario.delay_s
     history = CommandHistory(4.0 * (delay_s + scenario.delay_jitter_s) + 1.0)
@@ -372,6 +429,17 @@ def simulate(
     h0 = a0 + len(ASSIST_COLUMNS)  # first hybrid column
     row[h0:] = 0.0
     commander = _hybrid_commander(scenario, generator, robot, q, source) if hybrid else None
+    onboard_measured = (0.0, first.point, first.rotation @ setup.grasp_rotation0)
+    target = CommandTarget(p_sent, rotation_sent, _initial_tangent(scenario, setup), False)
+    was_stale = False
+    device_events = 0
+    stale_cycles = 0
+    supervisor = (
+        SafetySupervisor(_supervisor_limits(scenario), robot.q_min, robot.q_max)
+        if scenario.supervised and (scenario.mode in ("auto", "manual"))
+        else None
+    )
+    force, torque, qp_ok = np.zeros(3), np.zeros(3), True
     loop_start = time.perf_counter()
     pace = source is not None and source.live
     try:
@@ -384,10 +452,24 @@ def simulate(
             state = plant.state
             p_act = state.point
             rotation_grasp = state.rotation @ setup.grasp_rotation0
-            p_meas = p_act + rng.normal(0.0, noise_m, 3) if noise_m > 0 else p_act
-            p_meas = point_filter.update(p_meas)
-            downlink.send(t_s, Telemetry(t_s, p_meas, rotation_grasp, received.stamp_s))
+            t_meas, p_raw = sensor.read(t_s, p_act)
+            rejected = sensor_guard.check(t_meas, p_raw)
+            if rejected is None:
+                p_meas = point_filter.update(p_raw)
+                onboard_measured = (t_meas, p_meas, rotation_grasp)
+                downlink.send(t_s, Telemetry(t_meas, p_meas, rotation_grasp, received.stamp_s))
             telemetry = downlink.receive(t_s)
+            if onboard:
+                stale = sensor_guard.stale(t_s)
+            else:
+                receiver_guard.check(telemetry.t_s, telemetry.p_act, clock_s=t_s)
+                stale = receiver_guard.stale(t_s)
+            if stale != was_stale:
+                was_stale = stale
+                events.append(
+                    f"t={t_s:.3f} s: "
+                    + ("measurement stale: command held" if stale else "measurement back")
+                )
             refresh_cues = k % cue_every == 0
             if refresh_cues:
                 view = station.update(t_s, telemetry)
@@ -396,13 +478,14 @@ def simulate(
                 reading = source.read_input(t_s, view)
                 if reading.event is not None:
                     device_ok = False
+                    device_events += 1
                     events.append(f"t={t_s:.3f} s: {reading.event}")
                 deflection = reading.deflection
                 p_manual, rotation_manual = rate_control.step(
                     p_sent, rotation_sent, reading, view.device_to_command, dt_s
                 )
                 if commander is not None:
-                    measured = (t_s, p_meas, rotation_grasp) if onboard else telemetry[:3]
+                    measured = onboard_measured if onboard else telemetry[:3]
                     target = commander.target(
                         t_s,
                         p_sent,
@@ -418,6 +501,9 @@ def simulate(
                     target = CommandTarget(
                         p_manual, rotation_manual, view.tangent, view.tangent_valid
                     )
+            elif stale:
+                target = CommandTarget(p_sent, rotation_sent, target.tangent, False)
+                stale_cycles += 1
             elif station_target:
                 target = CommandTarget(
                     view.target_command(p_sent, scenario.target_force_n, stiffness),
@@ -426,8 +512,16 @@ def simulate(
                     view.tangent_valid,
                 )
             else:
-                measured = (t_s, p_meas, rotation_grasp) if onboard else telemetry[:3]
+                measured = onboard_measured if onboard else telemetry[:3]
                 target = generator.target(Measurement(*measured))
+            if supervisor is not None:
+                measured = onboard_measured if onboard else telemetry
+                stop = source is not None and reading.buttons.stop
+                check = SupervisorInput(t_s, force, torque, q, qp_ok, t_s, False, True, stop)
+                target, row[h0 + 3] = _supervise(
+                    supervisor, check, target, (p_sent, rotation_sent), measured[1:3], events
+                )
+                row[h0 + 2] = supervisor.action
             p_sent = step_toward(p_sent, target.p_target, max_step_m)
             rotation_sent = turn_toward(rotation_sent, target.rotation_target, max_turn_rad)
             sent = SentCommand(t_s, p_sent, rotation_sent)
@@ -438,7 +532,8 @@ def simulate(
                 uplink.send(t_s, sent)
                 received = uplink.receive(t_s)
             result = controller.step(q, received.p_cmd, received.rotation_cmd, dt_s)
-            if not result.success:
+            qp_ok = result.success
+            if not qp_ok:
                 qp_failures += 1
             q = pin.integrate(model, q, result.v * dt_s)
             pin.framesForwardKinematics(model, data, q)
@@ -513,13 +608,21 @@ def simulate(
             "loop_cycles_per_s": len(log) / loop_s if loop_s > 0 else None,
             "operator": scenario.operator if manual or hybrid else None,
             "packets_lost": downlink.lost + uplink.lost,
-            "device_events": len(events),
+            "device_events": device_events,
+            "measurement_rejected": {
+                reason: count
+                for reason, count in sensor_guard.rejected.items()
+                if reason in FAULT_REASONS
+            },
+            "stale_hold_cycles": stale_cycles,
             "events": events[:100],
             "checkpoint": False,
         }
     )
     if commander is not None:
         metrics.update(commander.summary())
+    elif supervisor is not None:
+        metrics["supervisor_events"] = event_records(supervisor.events)
     if record is not None:
         record.finish(metrics)
     result_obj = RunResult(
@@ -528,6 +631,58 @@ def simulate(
     if failure is not None:
         raise failure
     return result_obj
+
+
+def _supervisor_limits(scenario: Scenario) -> SupervisorLimits:
+    """The supervisor limits of the scenario's profile and override fields."""
+    return supervisor_limits(
+        scenario.supervisor_profile,
+        force_limit_n=scenario.force_limit_n,
+        torque_limit_n_m=scenario.torque_limit_n_m,
+        stale_timeout_s=scenario.stale_timeout_s,
+    )
+
+
+def _supervise(
+    supervisor: SafetySupervisor,
+    check: SupervisorInput,
+    target: CommandTarget,
+    sent: tuple[np.ndarray, np.ndarray],
+    measured: tuple[np.ndarray, np.ndarray],
+    events: list[str],
+) -> tuple[CommandTarget, int]:
+    """The target after the supervisor's arm-side checks (auto and manual modes).
+
+    RELAX aims at the measured Pt and grasp orientation (zero force and torque), HOLD and
+    STOP keep the last sent command. Returns (target, ``sup_event`` log code).
+    """
+    action, new = supervisor.check(check)
+    events.extend(str(event) for event in new)
+    code = CAUSES.index(new[0].cause) + 1 if new else 0
+    if action == Action.RELAX:
+        return CommandTarget(measured[0], measured[1], target.tangent, target.tangent_valid), code
+    if action != Action.NONE:
+        return CommandTarget(sent[0], sent[1], target.tangent, target.tangent_valid), code
+    return target, code
+
+
+def _measurement_guards(scenario: Scenario) -> tuple[MeasurementGuard, MeasurementGuard]:
+    """(guard of the sensor samples, guard of the telemetry as it arrives).
+
+    The stale timeout is the supervisor profile's (or ``stale_timeout_s``); over a delayed
+    link the receiver's stale clock starts when the first sample can arrive.
+    """
+    limits = _supervisor_limits(scenario)
+    options = {
+        "max_point_speed_m_per_s": scenario.max_point_speed_m_per_s,
+        "gate_m": scenario.measurement_gate_m + GATE_NOISE_SIGMAS * scenario.measurement_noise_m,
+        "stale_timeout_s": limits.stale_timeout_s,
+    }
+    frozen_after = FROZEN_AFTER_SAMPLES if scenario.measurement_noise_m > 0 else 0
+    return (
+        MeasurementGuard(frozen_after=frozen_after, **options),
+        MeasurementGuard(start_s=scenario.delay_s + scenario.delay_jitter_s, **options),
+    )
 
 
 def _hybrid_commander(
@@ -547,12 +702,7 @@ def _hybrid_commander(
         reengage_travel_m=scenario.switch_min_travel_m,
         kink_rate_deg_per_s=scenario.switch_kink_rate_deg_per_s,
     )
-    limits = supervisor_limits(
-        scenario.supervisor_profile,
-        force_limit_n=scenario.force_limit_n,
-        torque_limit_n_m=scenario.torque_limit_n_m,
-        stale_timeout_s=scenario.stale_timeout_s,
-    )
+    limits = _supervisor_limits(scenario)
     return HybridCommander(
         CommandSwitch(params, scenario.target_force_n, scenario.dt_s),
         generator,

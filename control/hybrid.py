@@ -22,7 +22,13 @@ import numpy as np
 from predforce.control.assist import StationView
 from predforce.control.devices.base import DeviceInput
 from predforce.control.modes import CommandTarget, Measurement, PredictiveForceGenerator
-from predforce.control.supervisor import CAUSES, Action, SafetySupervisor, SupervisorInput
+from predforce.control.supervisor import (
+    CAUSES,
+    Action,
+    SafetySupervisor,
+    SupervisorInput,
+    event_records,
+)
 from predforce.control.switch import CommandSwitch, Source, SwitchInput, SwitchState
 
 END_HOLD_S = 1.0
@@ -165,13 +171,5 @@ class HybridCommander:
                 }
                 for tr in self.switch.transitions
             ],
-            "supervisor_events": [
-                {
-                    "t_s": ev.t_s,
-                    "cause": ev.cause,
-                    "action": ev.action.name.lower(),
-                    "detail": ev.detail,
-                }
-                for ev in self.supervisor.events
-            ],
+            "supervisor_events": event_records(self.supervisor.events),
         }

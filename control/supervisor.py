@@ -7,7 +7,9 @@ cause               condition                                              react
 =================== ====================================================== ==========
 force_limit         ``|F| > force_limit_n``                                RELAX
 torque_limit        ``|tau| > torque_limit_n_m``                           RELAX
-joint_margin        a joint within ``joint_margin_rad`` of its limit       STOP
+joint_margin        a joint within ``joint_margin_rad`` of its limit (one  STOP
+                    outside its limits at the start is exempt until it
+                    is clear of the margin: the QP brings it back)
 qp_failure          the joint-velocity QP failed this cycle                HOLD
 estimate_invalid    automation in use and the tangent invalid for longer   HOLD
                     than ``estimate_timeout_s``
@@ -144,6 +146,14 @@ class Event(NamedTuple):
         return f"t={self.t_s:.3f} s: supervisor {self.cause} ({self.detail}) -> {self.action.name}"
 
 
+def event_records(events: list[Event]) -> list[dict[str, object]]:
+    """Events as plain records for metrics.json."""
+    return [
+        {"t_s": ev.t_s, "cause": ev.cause, "action": ev.action.name.lower(), "detail": ev.detail}
+        for ev in events
+    ]
+
+
 class SupervisorInput(NamedTuple):
     """What the supervisor checks in one cycle.
 
@@ -190,6 +200,7 @@ class SafetySupervisor:
         self._last_t_meas = -math.inf
         self._last_new_s = 0.0
         self._invalid_since_s: float | None = None
+        self._recovering: np.ndarray | None = None
 
     def _conditions(self, inp: SupervisorInput) -> dict[str, str]:
         lim = self.limits
@@ -201,8 +212,14 @@ class SafetySupervisor:
         if torque > lim.torque_limit_n_m:
             found["torque_limit"] = f"|tau| = {torque:.2f} N m > {lim.torque_limit_n_m:g} N m"
         margin = np.minimum(inp.q - self.q_min, self.q_max - inp.q)
-        joint = int(np.argmin(margin))
-        if margin[joint] < lim.joint_margin_rad:
+        # A joint outside its limits at the start is being brought back by the QP: it is
+        # exempt until it is clear of the margin.
+        if self._recovering is None:
+            self._recovering = margin < 0.0
+        self._recovering &= margin < lim.joint_margin_rad
+        close = np.flatnonzero((margin < lim.joint_margin_rad) & ~self._recovering)
+        if close.size:
+            joint = int(close[np.argmin(margin[close])])
             found["joint_margin"] = f"joint {joint} {margin[joint]:.3f} rad from its limit"
         if not inp.qp_ok:
             found["qp_failure"] = "joint-velocity QP failed"

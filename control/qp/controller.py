@@ -22,9 +22,13 @@ v_max           joint speed limits [rad/s]
 ==============  ==================================================================
 
 The bounds are the intersection of :class:`ConfigurationLimit` and :class:`VelocityLimit`,
-computed as ``clip(g (q_lim - q)/dt, -v_max, v_max)``: identical inside the limits, and
-always a non-empty box, so a configuration outside its limits is driven back at joint speed
-``v_max`` instead of making the QP infeasible.
+computed as ``lower = clip(g (q_min - q)/dt, -v_max, 0)`` and ``upper = clip(g (q_max -
+q)/dt, 0, v_max)``: identical inside the limits (where ``lower <= 0 <= upper``), and
+always a non-empty box. A joint outside its limits (a start out of limits, which makes the
+QP of a plain intersection infeasible) may not move farther out, and a recovery term
+``w_r (v_j - v_r)^2`` pulls it back at the recovery speed ``v_r`` toward the inside: a soft
+term, so that where the other joints cannot keep the tool on target while it moves, the
+tool's target wins and the contact force stays as it is.
 
 The solver is created once per controller; OSQP is set up on the first cycle and only
 updated (warm started) afterwards.
@@ -83,6 +87,9 @@ class ArmController:
         configuration_limit_gain: ``g`` in (0, 1].
         max_tool_speed_m_per_s: cap of the desired tool linear speed [m/s].
         max_tool_rate_rad_per_s: cap of the desired tool angular speed [rad/s].
+        recovery_speed_rad_per_s: ``v_r``, the speed at which a joint outside its limits
+            is brought back (capped at its ``v_max``) [rad/s].
+        recovery_weight: ``w_r`` of the recovery term.
         solver_options: passed to :func:`make_solver` (OSQP tolerances, ...).
 
     Raises:
@@ -101,6 +108,8 @@ class ArmController:
         configuration_limit_gain: float = 0.5,
         max_tool_speed_m_per_s: float = 1.0,
         max_tool_rate_rad_per_s: float = 2.0,
+        recovery_speed_rad_per_s: float = 0.2,
+        recovery_weight: float = 1.0,
         solver_options: dict | None = None,
     ) -> None:
         if not isinstance(robot, Robot):
@@ -128,8 +137,15 @@ class ArmController:
         self._task_weights = self.frame_task.weights()[:, None]
         self._task_weights_position_only = self.frame_task.weights(with_orientation=False)[:, None]
         self._q_limits = np.stack((robot.q_min, robot.q_max))
-        self._v_max = self.velocity_limit.v_max
-        self._v_min = -self._v_max
+        v_max = self.velocity_limit.v_max
+        self._recovery_speed = np.minimum(
+            _positive("recovery_speed_rad_per_s", recovery_speed_rad_per_s), v_max
+        )
+        self._recovery_weight = _positive("recovery_weight", recovery_weight)
+        # Clip rows (lower, upper): lower in [-v_max, 0], upper in [0, v_max].
+        zero = np.zeros_like(v_max)
+        self._bounds_floor = np.stack((-v_max, zero))
+        self._bounds_ceiling = np.stack((zero, v_max))
         self._twist = np.zeros(6)
 
     def build_problem(
@@ -190,11 +206,16 @@ class ArmController:
         # (0 * NaN is NaN, so zero weights do not hide it). H comes from J alone.
         if not math.isfinite(c @ c):
             self._raise_non_finite(q, p_target_world, rotation_target_world)
-        # Both bounds at once: rows (lower, upper) = clip(g (q_lim - q) / dt, -v_max, v_max).
+        # Both bounds at once: rows (lower, upper) = clip(g (q_lim - q) / dt, floor, ceiling).
         bounds = self._q_limits - q
         bounds *= self.configuration_limit.gain * inv_dt
-        np.maximum(bounds, self._v_min, out=bounds)
-        np.minimum(bounds, self._v_max, out=bounds)
+        np.maximum(bounds, self._bounds_floor, out=bounds)
+        np.minimum(bounds, self._bounds_ceiling, out=bounds)
+        below, above = q < self._q_limits[0], q > self._q_limits[1]
+        if below.any() or above.any():
+            outside = below | above
+            H[outside, outside] += self._recovery_weight
+            c -= self._recovery_weight * self._recovery_speed * (below.astype(float) - above)
         return QPProblem(H, c, bounds[0], bounds[1])
 
     def step(

@@ -1,0 +1,123 @@
+"""The invariants every cycle of every run must satisfy, checked from the run's log.
+
+=================== ===================================================================
+name                what must hold on every logged cycle
+=================== ===================================================================
+finite              every number of the row is finite (command, force, joints, cues)
+cycle_clock         one row per cycle: ``t`` is exactly ``k dt_s`` for row ``k``
+joint_limits        every joint within its limits (a joint that started outside never
+                    goes farther out)
+joint_speed         ``|q_k - q_{k-1}| / dt_s`` within the joint speed limits
+command_step        ``|Pc_k - Pc_{k-1}|`` within the command rate limit (speed x dt_s)
+force_limit         supervised runs: ``|F|`` above the supervisor's force limit for no
+                    more consecutive cycles than its reaction needs (the delay there and
+                    back, plus the way back to zero force at the rate limit)
+=================== ===================================================================
+
+:func:`check_invariants` returns the violations found (an empty list when all hold).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+
+from predforce.control.supervisor import supervisor_limits
+from predforce.simulation import RunResult
+
+SPEED_TOLERANCE = 1e-6
+"""Relative tolerance of the speed checks (QP solver accuracy)."""
+STEP_TOLERANCE_M = 1e-7
+"""Absolute tolerance of the command step [m] (the linearisation of one QP step)."""
+LIMIT_TOLERANCE_RAD = 1e-9
+"""Tolerance of the joint limit check [rad]."""
+REACTION_MARGIN_CYCLES = 5
+"""Cycles allowed on top of the computed reaction time of the force limit."""
+
+
+class Violation(NamedTuple):
+    """One invariant broken at one cycle (the first cycle of each kind is reported)."""
+
+    invariant: str
+    cycle: int
+    detail: str
+
+
+def check_invariants(result: RunResult) -> list[Violation]:
+    """Every invariant of the module doc, checked on the whole log of ``result``."""
+    scenario, robot, log = result.scenario, result.robot, result.log
+    numeric = log.numeric
+    violations: list[Violation] = []
+    if len(numeric) == 0:
+        return violations
+
+    def first(name: str, bad: np.ndarray, detail: str) -> None:
+        rows = np.flatnonzero(bad)
+        if rows.size:
+            violations.append(Violation(name, int(rows[0]), detail))
+
+    nq = robot.nq
+    dt_s = scenario.dt_s
+    first("finite", ~np.isfinite(numeric).all(axis=1), "a NaN or inf in the row")
+    cycles = np.arange(len(numeric))
+    first("cycle_clock", numeric[:, 0] != cycles * dt_s, "t is not k dt_s")
+    q = numeric[:, 14 : 14 + nq]
+    excess = np.maximum(robot.q_min - q, q - robot.q_max)
+    started_out = excess[0] > 0
+    grows = np.zeros(len(q), dtype=bool)
+    grows[1:] = np.any((np.diff(excess, axis=0) > LIMIT_TOLERANCE_RAD) & (excess[1:] > 0), axis=1)
+    first(
+        "joint_limits",
+        np.any((excess > LIMIT_TOLERANCE_RAD) & ~started_out, axis=1) | grows,
+        "a joint past its limit",
+    )
+    speed = np.abs(np.diff(q, axis=0)) / dt_s
+    first(
+        "joint_speed",
+        np.concatenate(([False], np.any(speed > robot.v_max * (1 + SPEED_TOLERANCE), axis=1))),
+        "a joint faster than its speed limit",
+    )
+    max_step_m = scenario.max_command_speed_m_per_s * dt_s
+    step = np.linalg.norm(np.diff(numeric[:, 5:8], axis=0), axis=1)
+    first(
+        "command_step",
+        np.concatenate(([False], step > max_step_m * (1 + SPEED_TOLERANCE) + STEP_TOLERANCE_M)),
+        f"|dPc| above {max_step_m:g} m",
+    )
+    if scenario.mode == "hybrid" or (scenario.supervised and scenario.mode in ("auto", "manual")):
+        _check_force_limit(result, numeric, first)
+    return violations
+
+
+def _check_force_limit(
+    result: RunResult, numeric: np.ndarray, first: Callable[[str, np.ndarray, str], None]
+) -> None:
+    scenario = result.scenario
+    limit_n = supervisor_limits(
+        scenario.supervisor_profile, force_limit_n=scenario.force_limit_n
+    ).force_limit_n
+    force = np.linalg.norm(numeric[:, 11:14], axis=1)
+    above = force > limit_n
+    if not above.any():
+        return
+    # Lengths of the runs of consecutive cycles above the limit, and their peak forces.
+    edges = np.diff(np.concatenate(([0], above.astype(np.int8), [0])))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    delay_cycles = 2 * math.ceil(scenario.delay_s / scenario.dt_s) + math.ceil(
+        2 * scenario.delay_jitter_s / scenario.dt_s
+    )
+    max_step_m = scenario.max_command_speed_m_per_s * scenario.dt_s
+    too_long = np.zeros(len(force), dtype=bool)
+    for start, end in zip(starts, ends, strict=True):
+        peak_n = float(force[start:end].max())
+        allowed = (
+            delay_cycles
+            + math.ceil(peak_n / scenario.stiffness_n_per_m / max_step_m)
+            + REACTION_MARGIN_CYCLES
+        )
+        if end - start > allowed:
+            too_long[start + allowed] = True
+    first("force_limit", too_long, f"|F| above {limit_n:g} N longer than the reaction needs")

@@ -1,0 +1,148 @@
+"""The gate between a measurement stream of Pt and whatever uses it (estimator, generator).
+
+A measurement fed from outside (a sensor driver, a telemetry link) can be garbage. The
+guard decides, per sample, to accept it or to reject it with a reason; a rejected sample
+is never passed on, so the command source keeps working from the last accepted one (its
+target does not move). When nothing has been accepted for ``stale_timeout_s`` the stream
+is *stale* and the user of the guard holds its command (see :meth:`MeasurementGuard.stale`).
+
+=============== ============================================================ ===========
+reason          condition                                                    counted as
+=============== ============================================================ ===========
+shape           the point is not 3 numbers (or the time not a number)        fault
+non_finite      NaN or inf in the point or the time                          fault
+time_backwards  the time is earlier than the last accepted sample's          fault
+duplicate       the same time as the last accepted sample (a resent packet)  not new
+jump            farther from the last accepted point than ``gate_m`` plus    fault
+                ``max_point_speed_m_per_s`` times the time since then
+frozen          the bit-identical point ``frozen_after`` times in a row while fault
+                noise is expected (a stuck driver repeating its last value)
+=============== ============================================================ ===========
+
+The jump gate widens with the time since the last accepted sample, so a point that really
+moved (after a gap in the stream) is accepted again once it is physically plausible; a
+spike of centimetres between two cycles is not.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import numpy as np
+
+from predforce.errors import ConfigError
+
+FAULT_REASONS = ("shape", "non_finite", "time_backwards", "jump", "frozen")
+"""Rejections that are faults of the stream (``duplicate`` is only a sample not new)."""
+
+
+def _positive(name: str, value: float, *, allow_zero: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(name, value, "must be a number")
+    if not math.isfinite(value) or value < 0.0 or (value == 0.0 and not allow_zero):
+        raise ConfigError(name, value, "must be finite and " + (">= 0" if allow_zero else "> 0"))
+    return float(value)
+
+
+class MeasurementGuard:
+    """Accepts or rejects each sample of a Pt stream (see the module doc).
+
+    Args:
+        max_point_speed_m_per_s: fastest plausible speed of the point of action [m/s].
+        gate_m: jump tolerance at zero elapsed time [m] (a few noise sigmas at least).
+        stale_timeout_s: longest time without an accepted sample before :meth:`stale` [s].
+        frozen_after: identical consecutive points rejected as frozen from this count on
+            (0: off; use it only when the sensor is known to be noisy).
+        start_s: time from which the stale clock runs (e.g. the first arrival expected
+            over a delayed link) [s].
+
+    Raises:
+        ConfigError: a parameter out of range.
+    """
+
+    def __init__(
+        self,
+        max_point_speed_m_per_s: float = 0.5,
+        gate_m: float = 0.005,
+        stale_timeout_s: float = 0.05,
+        frozen_after: int = 0,
+        start_s: float = 0.0,
+    ) -> None:
+        self.max_point_speed_m_per_s = _positive("max_point_speed_m_per_s", max_point_speed_m_per_s)
+        self.gate_m = _positive("gate_m", gate_m)
+        self.stale_timeout_s = _positive("stale_timeout_s", stale_timeout_s)
+        if isinstance(frozen_after, bool) or not isinstance(frozen_after, int) or frozen_after < 0:
+            raise ConfigError("frozen_after", frozen_after, "must be an integer >= 0")
+        self.frozen_after = frozen_after
+        self.rejected: Counter[str] = Counter()
+        """Rejections by reason."""
+        self.accepted = 0
+        self._last_t_s = -math.inf
+        self._last_point: np.ndarray | None = None
+        self._last_accept_clock_s = _positive("start_s", start_s, allow_zero=True)
+        self._raw_previous: np.ndarray | None = None
+        self._identical = 0
+
+    @property
+    def faults(self) -> int:
+        """Number of samples rejected as faults (every reason but ``duplicate``)."""
+        return sum(self.rejected[r] for r in FAULT_REASONS)
+
+    def check(self, t_s: float, point: object, clock_s: float | None = None) -> str | None:
+        """Accept the sample (returns None) or reject it (returns the reason).
+
+        Args:
+            t_s: the sample's measurement time [s].
+            point: the measured Pt (3,) [m].
+            clock_s: the receiver's time now, for the stale clock (default ``t_s``).
+        """
+        reason, p = self._reason(t_s, point)
+        if reason is None:
+            self.accepted += 1
+            self._last_t_s = float(t_s)
+            self._last_point = p.copy() if p is point else p
+            self._last_accept_clock_s = float(t_s if clock_s is None else clock_s)
+        else:
+            self.rejected[reason] += 1
+        return reason
+
+    def stale(self, clock_s: float) -> bool:
+        """True when no sample was accepted for longer than ``stale_timeout_s``."""
+        return clock_s - self._last_accept_clock_s > self.stale_timeout_s
+
+    def _reason(self, t_s: float, point: object) -> tuple[str | None, np.ndarray | None]:
+        if isinstance(t_s, bool) or not isinstance(t_s, (int, float, np.floating)):
+            return "shape", None
+        if not math.isfinite(t_s):
+            return "non_finite", None
+        if isinstance(point, np.ndarray) and point.dtype == np.float64 and point.shape == (3,):
+            p = point
+        else:
+            try:
+                p = np.asarray(point, dtype=np.float64)
+            except (TypeError, ValueError):
+                return "shape", None
+            if p.shape != (3,):
+                return "shape", None
+        if not math.isfinite(p @ p):
+            return "non_finite", None
+        if t_s < self._last_t_s:
+            return "time_backwards", None
+        if t_s == self._last_t_s:
+            return "duplicate", None
+        if self.frozen_after:
+            if self._raw_previous is not None and np.array_equal(p, self._raw_previous):
+                self._identical += 1
+            else:
+                self._identical = 0
+                self._raw_previous = p.copy()
+            if self._identical >= self.frozen_after:
+                return "frozen", None
+        last = self._last_point
+        if last is not None:
+            gate = self.gate_m + self.max_point_speed_m_per_s * (t_s - self._last_t_s)
+            d = p - last
+            if d @ d > gate * gate:
+                return "jump", None
+        return None, p
