@@ -30,7 +30,8 @@ class UnreachableError(PredforceError):
 
 
 def _short_repr(value: Any, limit: int = 80) -> str:
-    text = repr(value)
+    """``repr(value)`` on one line (numpy prints matrices on several), cut to ``limit``."""
+    text = " ".join(repr(value).split())
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 

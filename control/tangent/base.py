@@ -29,6 +29,7 @@ A rejected or missing candidate keeps the last valid tangent and reports ``valid
 from __future__ import annotations
 
 import math
+import numbers
 from abc import ABC, abstractmethod
 from typing import NamedTuple
 
@@ -47,8 +48,15 @@ BLOCK_NOISE_FACTOR = 6.0
 """Raw points are averaged in blocks of M, sigma / sqrt(M) <= h / 6, so that noise alone
 does not pass the spacing test (M = 9 when h = 2 sigma)."""
 
+MAX_WINDOW_SAMPLES = 100_000
+"""Most history samples a window may span (the buffer holds twice that: 4.8 MB)."""
+MAX_POSITION_M = 1e6
+"""Largest accepted ``|Pt|`` [m]: beyond any robot, and small enough that no sum of squares
+in the fits overflows to inf (which would turn into a NaN tangent)."""
+
 _F64 = np.dtype(np.float64)
 _SHAPE3 = (3,)
+_MAX_POSITION2 = MAX_POSITION_M**2
 _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False
 
@@ -75,7 +83,10 @@ REJECTED = Fit(_ZERO3, -1.0)
 
 
 def check_positive(field: str, value: float, *, allow_zero: bool = False) -> float:
-    """Return ``value`` as a float, or raise ConfigError if it is not finite and > 0 (>= 0)."""
+    """Return ``value`` as a float, or raise ConfigError if it is not a real number (bools
+    and strings are not), finite and > 0 (>= 0)."""
+    if not _is_real(value):
+        raise ConfigError(field, value, "must be a number")
     try:
         number = float(value)
     except (TypeError, ValueError):
@@ -115,12 +126,32 @@ def window_gates(
     )
 
 
+def _is_real(x: object) -> bool:
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
+
+
 def as_vector3(field: str, value: ArrayLike) -> np.ndarray:
-    """Return ``value`` as a finite float64 array of shape (3,), or raise ConfigError."""
-    try:
+    """Return ``value`` as a finite float64 array of shape (3,) (a copy), or raise ConfigError.
+
+    Accepted: a list or tuple of 3 real numbers (ints are fine; bools, strings, None and
+    complex numbers are not), or an array (or array-like) of shape (3,) with an integer or
+    floating dtype. A column (3, 1) or row (1, 3) is rejected rather than reshaped: it is
+    more often a mix-up of a batch of points with one point than a point.
+    """
+    if isinstance(value, (list, tuple)):
+        if not all(_is_real(x) for x in value):
+            raise ConfigError(field, value, "must be a 3-vector of real numbers")
         array = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ConfigError(field, value, "must be a 3-vector of numbers") from None
+    else:
+        try:
+            raw = np.asarray(value)
+        except (TypeError, ValueError):
+            raise ConfigError(field, value, "must be a 3-vector of real numbers") from None
+        if raw.dtype.kind not in "fiu":
+            raise ConfigError(
+                field, value, f"must be a 3-vector of real numbers, got dtype {raw.dtype}"
+            )
+        array = raw.astype(np.float64)
     if array.shape != _SHAPE3:
         raise ConfigError(field, value, f"must have shape (3,), got {array.shape}")
     if not np.all(np.isfinite(array)):
@@ -191,7 +222,15 @@ class TangentEstimator(ABC):
         self.block_size = max(
             1, math.ceil((BLOCK_NOISE_FACTOR * self.noise_m / self.sample_spacing_m) ** 2)
         )
-        capacity = max(16, 2 * (math.ceil(history / self.sample_spacing_m) + 4))
+        window_samples = history / self.sample_spacing_m
+        if window_samples > MAX_WINDOW_SAMPLES:
+            raise ConfigError(
+                "window_m",
+                history,
+                f"a window of {window_samples:.3g} samples of {self.sample_spacing_m:g} m; at "
+                f"most {MAX_WINDOW_SAMPLES:g} (shorten the window or raise sample_spacing_m)",
+            )
+        capacity = max(16, 2 * (math.ceil(window_samples) + 4))
         self._points = np.empty((capacity, 3))
         self._arc = np.empty(capacity)
         self._weights = np.empty(capacity)
@@ -240,14 +279,18 @@ class TangentEstimator(ABC):
         sample (then a sample is stored and the subclass fit runs).
 
         Raises:
-            ConfigError: if ``p_act`` is not a finite 3-vector.
+            ConfigError: if ``p_act`` is not a 3-vector of real numbers (see
+                :func:`as_vector3`), not finite, or farther than :data:`MAX_POSITION_M`
+                from the origin.
         """
         if type(p_act) is np.ndarray and p_act.shape == _SHAPE3 and p_act.dtype is _F64:
             x, y, z = p_act.tolist()
         else:
             x, y, z = as_vector3("p_act", p_act).tolist()
-        if not math.isfinite(x + y + z):
-            raise ConfigError("p_act", p_act, "must be finite")
+        if not x * x + y * y + z * z <= _MAX_POSITION2:  # also False for NaN
+            finite = math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
+            reason = f"must be within {MAX_POSITION_M:g} m of the origin" if finite else ""
+            raise ConfigError("p_act", p_act, reason or "must be finite")
         block = self._block
         block[0] += x
         block[1] += y
@@ -311,6 +354,14 @@ class TangentEstimator(ABC):
                 )
             return self._estimate
         tangent = fit.tangent
+        if not (
+            float(tangent @ tangent) > 0.5  # unit, and not NaN
+            and math.isfinite(fit.residual_m + fit.curvature_per_m)
+            and math.isfinite(float(fit.toward_center @ fit.toward_center))
+        ):
+            # A degenerate fit (never seen, but cheap to rule out: once per sample) is
+            # reported as an invalid estimate instead of passing a NaN on.
+            return self._accept(REJECTED)
         if self._estimated and float(tangent @ previous.tangent) < self._cos_max_turn:
             self._flips += 1
             if self._flips < self.flip_confirm_samples:
@@ -350,10 +401,12 @@ class TangentEstimator(ABC):
         Raises:
             ConfigError: if ``ahead_m`` is not finite.
         """
-        try:
+        if type(ahead_m) is float:
+            ahead = ahead_m
+        elif _is_real(ahead_m):
             ahead = float(ahead_m)
-        except (TypeError, ValueError):
-            raise ConfigError("ahead_m", ahead_m, "must be a number") from None
+        else:
+            raise ConfigError("ahead_m", ahead_m, "must be a number")
         if not math.isfinite(ahead):
             raise ConfigError("ahead_m", ahead_m, "must be finite")
         estimate = self._estimate
