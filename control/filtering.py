@@ -18,7 +18,10 @@ import math
 
 import numpy as np
 
+from predforce.control.tangent.base import as_vector3
 from predforce.errors import ConfigError
+
+_F64 = np.dtype(np.float64)
 
 
 def alpha_beta_gains(
@@ -32,20 +35,32 @@ def alpha_beta_gains(
     return alpha, beta
 
 
+def _number(name: str, value: object, *, positive: bool) -> float:
+    real = isinstance(value, (int, float, np.integer, np.floating))
+    number = float(value) if real and not isinstance(value, (bool, np.bool_)) else math.nan
+    if not (math.isfinite(number) and (number > 0.0 if positive else number >= 0.0)):
+        raise ConfigError(name, value, "must be finite and " + ("> 0" if positive else ">= 0"))
+    return number
+
+
 class PointFilter:
     """Filters the measured point; a pass-through when the noise level is zero.
 
     Args:
-        dt_s: time between measurements [s].
+        dt_s: time between measurements [s], > 0.
         noise_m: standard deviation of the measurement noise per axis [m], >= 0.
         acceleration_m_per_s2: expected acceleration of the point [m/s^2], > 0.
+
+    Raises:
+        ConfigError: an argument that is not a finite number in its range.
     """
 
     def __init__(self, dt_s: float, noise_m: float, acceleration_m_per_s2: float = 0.1) -> None:
-        if not (math.isfinite(noise_m) and noise_m >= 0.0):
-            raise ConfigError("measurement_noise_m", noise_m, "must be finite and >= 0")
-        if not (math.isfinite(acceleration_m_per_s2) and acceleration_m_per_s2 > 0.0):
-            raise ConfigError("acceleration_m_per_s2", acceleration_m_per_s2, "must be > 0")
+        noise_m = _number("measurement_noise_m", noise_m, positive=False)
+        acceleration_m_per_s2 = _number(
+            "acceleration_m_per_s2", acceleration_m_per_s2, positive=True
+        )
+        dt_s = _number("dt_s", dt_s, positive=True)
         self.dt_s = dt_s
         self.enabled = noise_m > 0.0
         self.alpha, self.beta = (
@@ -55,7 +70,22 @@ class PointFilter:
         self._velocity = np.zeros(3)
 
     def update(self, p_meas: np.ndarray) -> np.ndarray:
-        """Feed one measurement; return the filtered position [m]."""
+        """Feed one measurement; return the filtered position [m].
+
+        Disabled (no noise), the measurement itself is returned (not a copy) once checked.
+
+        Raises:
+            ConfigError: ``p_meas`` not a finite 3-vector (see
+                :func:`~predforce.control.tangent.base.as_vector3`); the filter state is
+                left as it was.
+        """
+        if not (type(p_meas) is np.ndarray and p_meas.dtype is _F64 and p_meas.shape == (3,)):
+            p_meas = as_vector3("p_meas", p_meas)
+        x, y, z = p_meas.tolist()
+        if not math.isfinite(x + y + z) and not (
+            math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
+        ):
+            raise ConfigError("p_meas", p_meas, "must be finite")
         if not self.enabled:
             return p_meas
         if self._position is None:

@@ -128,19 +128,36 @@ class Robot:
         return pin.SE3(self.data.oMf[self.tool_frame_id])
 
     def within_limits(self, q: np.ndarray, tol_rad: float = 0.0) -> bool:
-        """Whether ``q_min - tol <= q <= q_max + tol`` holds for every joint."""
+        """Whether ``q_min - tol <= q <= q_max + tol`` holds for every joint.
+
+        Raises:
+            ConfigError: ``q`` not a finite vector of length ``nq``, ``tol_rad`` not a
+                finite number >= 0.
+        """
         q_checked = _as_configuration(q, self.nq, "q")
+        if (
+            isinstance(tol_rad, (bool, np.bool_))
+            or not isinstance(tol_rad, (int, float, np.integer, np.floating))
+            or not (np.isfinite(tol_rad) and tol_rad >= 0.0)
+        ):
+            raise ConfigError("tol_rad", tol_rad, "must be a finite number >= 0")
         return bool(
             np.all(q_checked >= self.q_min - tol_rad) and np.all(q_checked <= self.q_max + tol_rad)
         )
 
 
 def _as_configuration(q: object, nq: int, field_name: str) -> np.ndarray:
-    """Convert ``q`` to a finite float64 vector of length ``nq`` or raise ConfigError."""
+    """Convert ``q`` to a finite float64 vector of length ``nq`` or raise ConfigError.
+
+    Integers are fine; strings, bools, complex numbers and objects are not.
+    """
     try:
-        arr = np.asarray(q, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+        raw = q if isinstance(q, np.ndarray) else np.asarray(q)
+    except (TypeError, ValueError) as exc:  # e.g. a ragged list
         raise ConfigError(field_name, q, f"must be a numeric vector of length {nq}") from exc
+    if raw.dtype.kind not in "fiu":
+        raise ConfigError(field_name, q, f"must be a numeric vector of length {nq}")
+    arr = raw.astype(np.float64, copy=False)
     if arr.shape != (nq,):
         raise ConfigError(field_name, q, f"must have shape ({nq},), got {arr.shape}")
     if not np.all(np.isfinite(arr)):

@@ -11,13 +11,31 @@ import math
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from predforce.control.filtering import PointFilter
+from predforce.control.modes import (
+    ForceAccommodationGenerator,
+    Measurement,
+    ModelBasedGenerator,
+    PredictiveForceGenerator,
+)
+from predforce.control.orientation import OrientationFollower
+from predforce.control.rule import (
+    check_rotation,
+    decompose,
+    step_toward,
+    target_command,
+    turn_toward,
+)
+from predforce.control.tangent import ESTIMATOR_NAMES, make_estimator
 from predforce.errors import ConfigError
-from predforce.robots.paths import PolylinePath, SplinePath, path_from_spec
+from predforce.robots.paths import PolylinePath, SlidePath, SplinePath, path_from_spec
 from predforce.robots.paths.factory import KINK_SPAN_M, MAX_KINK_DEG
+from predforce.robots.registry import load_robot
 
 START = [0.45, -0.1, 0.3]
 
@@ -285,3 +303,379 @@ def test_any_points_give_a_path_or_a_config_error(kind: str, points: list) -> No
     tangents = path.tangents(s)
     assert np.isfinite(path.points(s)).all()
     np.testing.assert_allclose(np.linalg.norm(tangents, axis=1), 1.0, atol=1e-9)
+
+
+# ==================================================================== library calls
+
+P = np.array([0.4, 0.1, 0.3])
+T = np.array([0.6, 0.8, 0.0])
+R = pin.exp3(np.array([0.1, 0.2, 0.3]))
+
+BAD_POINTS: dict[str, Any] = {
+    "shape (2,)": np.zeros(2),
+    "shape (3, 1)": np.zeros((3, 1)),
+    "shape (1, 3)": np.zeros((1, 3)),
+    "shape ()": 5.0,
+    "list of 2": [1.0, 2.0],
+    "string": "abc",
+    "bytes": b"abc",
+    "None": None,
+    "mapping": {"x": 1.0},
+    "complex array": np.array([1 + 1j, 0, 0]),
+    "complex list": [1 + 1j, 0, 0],
+    "object array": np.array([1, 2, 3], dtype=object),
+    "bool array": np.array([True, False, True]),
+    "bool list": [True, False, 1],
+    "string list": ["1", "2", "3"],
+    "None in list": [1.0, None, 2.0],
+    "datetime array": np.array(["2020-01-01"] * 3, dtype="datetime64[D]"),
+    "NaN": np.array([math.nan, 0.0, 0.0]),
+    "inf": np.array([0.0, math.inf, 0.0]),
+    "inf and -inf": np.array([math.inf, -math.inf, 0.0]),
+    "NaN list": [0.0, 0.0, math.nan],
+    "1e7 m": np.array([1e7, 0.0, 0.0]),
+    "1e300 m": [1e300, 1e300, 0.0],
+}
+GOOD_POINTS: dict[str, Any] = {
+    "int array": np.array([0, 0, 1]),
+    "int list": [0, 0, 1],
+    "tuple": (0.0, 0.0, 1.0),
+    "float32": np.array([0, 0, 1], dtype=np.float32),
+    "numpy scalars": [np.float64(0), np.int32(0), np.float32(1)],
+}
+
+
+def _one_line(err: ConfigError) -> None:
+    assert "\n" not in str(err)
+
+
+@pytest.mark.parametrize("name", ESTIMATOR_NAMES)
+@pytest.mark.parametrize("key", list(BAD_POINTS))
+def test_estimator_update_rejects_bad_points_and_keeps_its_state(name: str, key: str) -> None:
+    estimator = make_estimator(name, initial_tangent=[1, 0, 0])
+    for i in range(30):
+        estimator.update(np.array([0.001 * i, 0.0, 0.0]))
+    before, samples = estimator.estimate, estimator.sample_count
+    with pytest.raises(ConfigError) as info:
+        estimator.update(BAD_POINTS[key])
+    assert info.value.field == "p_act"
+    _one_line(info.value)
+    assert estimator.estimate is before and estimator.sample_count == samples
+
+
+@pytest.mark.parametrize("name", ESTIMATOR_NAMES)
+@pytest.mark.parametrize("key", list(GOOD_POINTS))
+def test_estimator_update_accepts_ints_lists_and_other_float_dtypes(name: str, key: str) -> None:
+    estimator = make_estimator(name)
+    estimate = estimator.update(GOOD_POINTS[key])
+    assert np.isfinite(estimate.tangent).all()
+
+
+@pytest.mark.parametrize(
+    ("name", "params", "field"),
+    [
+        ("kalman", {}, "estimator"),
+        (5, {}, "estimator"),
+        ("circle", {"window": 0.04}, "estimator.window"),
+        ("circle", {"window_m": "0.04"}, "window_m"),
+        ("circle", {"window_m": True}, "window_m"),
+        ("circle", {"window_m": math.nan}, "window_m"),
+        ("circle", {"window_m": 1e300}, "window_m"),
+        ("window", {"noise_m": -1e-3}, "noise_m"),
+        ("displacement", {"min_distance_m": 1j}, "min_distance_m"),
+        ("circle", {"initial_tangent": [0, 0, 0]}, "initial_tangent"),
+        ("circle", {"initial_tangent": "x"}, "initial_tangent"),
+        ("circle", {"initial_tangent": [1, 0, math.inf]}, "initial_tangent"),
+        ("circle", {"flip_confirm_samples": 1.5}, "flip_confirm_samples"),
+    ],
+)
+def test_make_estimator_bad_arguments(name: Any, params: dict, field: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        make_estimator(name, **params)
+    assert info.value.field == field
+
+
+@pytest.mark.parametrize("name", ESTIMATOR_NAMES)
+@pytest.mark.parametrize("ahead", [math.nan, math.inf, "1", None])
+def test_estimator_predict_rejects_bad_distances(name: str, ahead: Any) -> None:
+    with pytest.raises(ConfigError) as info:
+        make_estimator(name).predict(ahead)
+    assert info.value.field == "ahead_m"
+
+
+_in_range = st.floats(-5e5, 5e5) | st.floats(-1.0, 1.0) | st.sampled_from([0.0, 1e-300, -5e5])
+_non_finite = st.sampled_from([math.nan, math.inf, -math.inf])
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    name=st.sampled_from(ESTIMATOR_NAMES),
+    points=st.lists(st.tuples(_in_range, _in_range, _in_range), min_size=1, max_size=60),
+    initial=st.booleans(),
+    noise_m=st.sampled_from([0.0, 1e-4]),
+)
+def test_any_finite_points_give_a_finite_unit_tangent_or_an_invalid_zero(
+    name: str, points: list, initial: bool, noise_m: float
+) -> None:
+    estimator = make_estimator(
+        name, noise_m=noise_m, initial_tangent=[0, 0, 1] if initial else None
+    )
+    for point in points:
+        estimate = estimator.update(np.array(point))
+        norm = float(np.linalg.norm(estimate.tangent))
+        assert np.isfinite(estimate.tangent).all()
+        # the zero vector only before any estimate, without an initial tangent (documented)
+        assert abs(norm - 1.0) < 1e-9 or (norm == 0.0 and not initial and not estimate.valid)
+        assert math.isfinite(estimate.residual_m) and math.isfinite(estimate.curvature_per_m)
+        assert np.isfinite(estimator.predict(0.01)).all()
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    name=st.sampled_from(ESTIMATOR_NAMES),
+    point=st.tuples(_in_range, _in_range, _in_range),
+    axis=st.integers(0, 2),
+    bad=_non_finite | st.floats(min_value=1.1e6) | st.floats(max_value=-1.1e6),
+)
+def test_any_non_finite_or_far_point_raises(name: str, point: tuple, axis: int, bad: float) -> None:
+    values = list(point)
+    values[axis] = bad
+    for form in (np.array(values), values):
+        with pytest.raises(ConfigError) as info:
+            make_estimator(name).update(form)
+        assert info.value.field == "p_act"
+
+
+# ----------------------------------------------------------------------- the rule
+@pytest.mark.parametrize(
+    ("call", "field"),
+    [
+        (lambda: decompose(np.zeros(2), T), "d"),
+        (lambda: decompose([0.1, "x", 0], T), "d"),
+        (lambda: decompose(np.array([math.nan, 0, 0]), T), "d"),
+        (lambda: decompose(P, np.array([1.0, 1.0, 0.0])), "tangent"),  # not unit
+        (lambda: decompose(P, np.array([math.nan, 0.0, 0.0])), "tangent"),
+        (lambda: decompose(P, np.eye(3)), "tangent"),
+        (lambda: target_command(P, 2 * T, 10.0, 2000.0), "tangent"),
+        (lambda: target_command(np.array([math.inf, 0, 0]), T, 10.0, 2000.0), "p_act"),
+        (lambda: target_command(P[:2], T, 10.0, 2000.0), "p_act"),
+        (lambda: target_command(P, T, -1.0, 2000.0), "target_force_n"),
+        (lambda: target_command(P, T, math.nan, 2000.0), "target_force_n"),
+        (lambda: target_command(P, T, "10", 2000.0), "target_force_n"),
+        (lambda: target_command(P, T, 10.0, 0.0), "stiffness_n_per_m"),
+        (lambda: target_command(P, T, 10.0, math.inf), "stiffness_n_per_m"),
+        (lambda: target_command(P, T, 10.0, 1e-320), "stiffness_n_per_m"),
+        (lambda: step_toward(P, np.array([0.0, math.nan, 0.0]), 1e-3), "p_to"),
+        (lambda: step_toward(np.array([math.inf, 0, 0]), P, 1e-3), "p_from"),
+        (lambda: step_toward(P, np.zeros((3, 1)), 1e-3), "p_to"),
+        (lambda: step_toward(P, P + 1.0, math.nan), "max_step_m"),
+        (lambda: step_toward(P, P + 1.0, -1e-3), "max_step_m"),
+        (lambda: step_toward(P, P + 1.0, "1"), "max_step_m"),
+        (lambda: turn_toward(R, 2.0 * R, 1e-3), "rotation_to"),
+        (lambda: turn_toward(R, np.diag([1.0, 1.0, -1.0]), 1e-3), "rotation_to"),
+        (lambda: turn_toward(R, np.full((3, 3), math.nan), 1e-3), "rotation_to"),
+        (lambda: turn_toward(R, np.eye(4), 1e-3), "rotation_to"),
+        (lambda: turn_toward(R, "eye", 1e-3), "rotation_to"),
+        (lambda: turn_toward(np.zeros((3, 3)), R, 1e-3), "rotation_from"),
+        (lambda: turn_toward(np.eye(3), R, math.nan), "max_turn_rad"),
+        (lambda: turn_toward(np.eye(3), R, -1.0), "max_turn_rad"),
+    ],
+)
+def test_rule_functions_name_the_bad_argument(call: Any, field: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        call()
+    assert info.value.field == field
+    _one_line(info.value)
+
+
+def test_rule_functions_accept_lists_ints_and_a_zero_tangent() -> None:
+    np.testing.assert_allclose(target_command([0, 0, 0], [1, 0, 0], 10, 2000), [0.005, 0, 0])
+    np.testing.assert_allclose(target_command(P, np.zeros(3), 10.0, 2000.0), P)  # no push
+    split = decompose([1, 2, 3], np.zeros(3))
+    np.testing.assert_allclose(split.d_cross, [1, 2, 3])
+    np.testing.assert_allclose(step_toward([0, 0, 0], [1, 0, 0], 0.5), [0.5, 0, 0])
+    np.testing.assert_allclose(step_toward(P, P + 1.0, math.inf), P + 1.0)
+    np.testing.assert_allclose(turn_toward(np.eye(3).tolist(), R, math.inf), R)
+    assert check_rotation("R", np.eye(3, dtype=int)).dtype == np.float64
+
+
+# ------------------------------------------------------------------ the generators
+def _generators() -> dict[str, Any]:
+    path = SlidePath([0.4, 0.0, 0.3], [1.0, 0.0, 0.0], 0.2)
+    return {
+        "auto": PredictiveForceGenerator(make_estimator("circle"), 10.0, 2000.0, 0.0),
+        "auto with lead": PredictiveForceGenerator(make_estimator("circle"), 10.0, 2000.0, 0.1),
+        "model-based": ModelBasedGenerator(path, R, 10.0, 2000.0),
+        "force-accommodation": ForceAccommodationGenerator([10.0, 0.0, 0.0], 2000.0),
+    }
+
+
+BAD_MEASUREMENTS: dict[str, tuple[Any, str, tuple[str, ...]]] = {
+    # name: (measurement, field, generators that ignore the field)
+    "NaN point": (Measurement(0.0, np.array([math.nan, 0, 0]), R), "p_act", ()),
+    "point of 2": (Measurement(0.0, np.zeros(2), R), "p_act", ()),
+    "string point": (Measurement(0.0, "0 0 0", R), "p_act", ()),
+    "complex point": (Measurement(0.0, np.zeros(3, complex), R), "p_act", ()),
+    "scaled rotation": (Measurement(0.0, P, 2.0 * R), "rotation_act", ("model-based",)),
+    "reflection": (Measurement(0.0, P, -R), "rotation_act", ("model-based",)),
+    "NaN rotation": (
+        Measurement(0.0, P, np.full((3, 3), math.nan)),
+        "rotation_act",
+        ("model-based",),
+    ),
+    "vector rotation": (Measurement(0.0, P, np.ones(3)), "rotation_act", ("model-based",)),
+    "NaN time": (
+        Measurement(math.nan, P, R),
+        "t_s",
+        ("auto", "model-based", "force-accommodation"),
+    ),
+    "not a measurement": (np.zeros(3), "measurement", ()),
+    "2-tuple": ((0.0, P), "measurement", ()),
+}
+
+
+@pytest.mark.parametrize("key", list(BAD_MEASUREMENTS))
+def test_generators_reject_bad_measurements(key: str) -> None:
+    measurement, field, ignored_by = BAD_MEASUREMENTS[key]
+    for name, generator in _generators().items():
+        generator.target(Measurement(0.0, P, R))
+        if name in ignored_by:  # documented: the field is not used by this generator
+            target = generator.target(measurement)
+            assert np.isfinite(target.p_target).all(), name
+            continue
+        with pytest.raises(ConfigError) as info:
+            generator.target(measurement)
+        assert info.value.field == field, name
+        _one_line(info.value)
+
+
+@pytest.mark.parametrize(
+    ("make", "field"),
+    [
+        (lambda: PredictiveForceGenerator("circle", 10.0, 2000.0, 0.0), "estimator"),
+        (
+            lambda: PredictiveForceGenerator(make_estimator("circle"), 10.0, 0.0, 0.0),
+            "stiffness_n_per_m",
+        ),
+        (
+            lambda: PredictiveForceGenerator(make_estimator("circle"), math.nan, 1.0, 0.0),
+            "target_force_n",
+        ),
+        (lambda: PredictiveForceGenerator(make_estimator("circle"), 10.0, 1.0, -0.1), "lead_s"),
+        (
+            lambda: PredictiveForceGenerator(make_estimator("circle"), 10.0, 1.0, 0.0, dt_s=0),
+            "dt_s",
+        ),
+        (lambda: ModelBasedGenerator("slide", R, 10.0, 2000.0), "path"),
+        (
+            lambda: ModelBasedGenerator(SlidePath(P, T, 0.1), np.ones((3, 3)), 10.0, 2000.0),
+            "grasp_rotation0",
+        ),
+        (lambda: ForceAccommodationGenerator([math.nan, 0, 0], 2000.0), "force_in_world_n"),
+        (lambda: ForceAccommodationGenerator([1.0, 0], 2000.0), "force_in_world_n"),
+        (lambda: ForceAccommodationGenerator([1.0, 0, 0], -5.0), "stiffness_n_per_m"),
+    ],
+)
+def test_generator_constructors_name_the_bad_argument(make: Any, field: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        make()
+    assert info.value.field == field
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    point=st.tuples(_in_range, _in_range, _in_range),
+    rotvec=st.tuples(*[st.floats(-3.0, 3.0)] * 3),
+)
+def test_the_auto_generator_never_returns_nan(point: tuple, rotvec: tuple) -> None:
+    generator = _generators()["auto with lead"]
+    rotation = pin.exp3(np.array(rotvec))
+    for k in range(3):
+        target = generator.target(Measurement(0.001 * k, np.array(point), rotation))
+        assert np.isfinite(target.p_target).all()
+        assert np.isfinite(target.rotation_target).all()
+
+
+# -------------------------------------------------- filter, orientation, registry
+@pytest.mark.parametrize(
+    ("args", "field"),
+    [
+        ((0.0, 1e-3), "dt_s"),
+        ((math.nan, 1e-3), "dt_s"),
+        (("0.001", 1e-3), "dt_s"),
+        ((1e-3, -1e-3), "measurement_noise_m"),
+        ((1e-3, math.inf), "measurement_noise_m"),
+        ((1e-3, 1e-3, 0.0), "acceleration_m_per_s2"),
+    ],
+)
+def test_point_filter_constructor(args: tuple, field: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        PointFilter(*args)
+    assert info.value.field == field
+
+
+@pytest.mark.parametrize("noise_m", [0.0, 1e-3])
+@pytest.mark.parametrize("key", ["NaN", "inf", "shape (2,)", "string", "None", "complex array"])
+def test_point_filter_update_rejects_bad_points(noise_m: float, key: str) -> None:
+    point_filter = PointFilter(1e-3, noise_m)
+    point_filter.update(P)
+    with pytest.raises(ConfigError) as info:
+        point_filter.update(BAD_POINTS[key])
+    assert info.value.field == "p_meas"
+    assert np.isfinite(point_filter.update(P + 1e-4)).all()  # the state was not poisoned
+
+
+def test_point_filter_accepts_lists_and_passes_through_when_disabled() -> None:
+    assert PointFilter(1e-3, 0.0).update(P) is P
+    np.testing.assert_allclose(PointFilter(1e-3, 1e-3).update([0, 0, 1]), [0, 0, 1])
+
+
+def test_orientation_follower_checks_its_inputs() -> None:
+    for kwargs, field in (
+        ({"window_s": 0.0}, "window_s"),
+        ({"dt_s": math.nan}, "dt_s"),
+        ({"stride": 1.5}, "stride"),
+        ({"window_s": 1e9}, "window_s"),
+    ):
+        with pytest.raises(ConfigError) as info:
+            OrientationFollower(**kwargs)
+        assert info.value.field == field
+    follower = OrientationFollower(stride=1)
+    follower.update(R)
+    with pytest.raises(ConfigError) as info:
+        follower.update(2.0 * R)
+    assert info.value.field == "rotation_act"
+    with pytest.raises(ConfigError) as info:
+        follower.predict(R, math.nan)
+    assert info.value.field == "lead_s"
+    assert np.isfinite(follower.predict(R, 0.1)).all()
+
+
+@pytest.mark.parametrize("name", ["r2d2", "Panda", "", 5, None])
+def test_load_robot_unknown_name_lists_the_valid_ones(name: Any) -> None:
+    with pytest.raises(ConfigError) as info:
+        load_robot(name)
+    assert info.value.field == "robot"
+    assert "panda" in info.value.reason
+
+
+def test_robot_calls_check_the_configuration() -> None:
+    robot = load_robot("panda")
+    for q in (
+        np.zeros(6),
+        "abc",
+        [True] * 7,
+        np.full(7, math.nan),
+        np.zeros(7, complex),
+        [0, [1], 0],
+    ):
+        with pytest.raises(ConfigError) as info:
+            robot.tool_pose(q)  # type: ignore[arg-type]
+        assert info.value.field == "q"
+    assert robot.within_limits(robot.q_home.astype(int) * 0 + robot.q_home) is True
+    with pytest.raises(ConfigError) as info:
+        robot.within_limits(robot.q_home, math.nan)
+    assert info.value.field == "tol_rad"
+    with pytest.raises(ConfigError) as info:
+        load_robot("panda", base_pose=np.eye(4))  # type: ignore[arg-type]
+    assert info.value.field == "base_pose"

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
+
+from predforce.errors import ConfigError
 
 
 class Measurement(NamedTuple):
@@ -46,3 +49,44 @@ class CommandGenerator(ABC):
     @abstractmethod
     def target(self, measurement: Measurement) -> CommandTarget:
         """Compute this cycle's target from the latest measurement."""
+
+
+def unpack_measurement(measurement: Any) -> tuple[Any, Any, Any]:
+    """``(t_s, p_act, rotation_act)`` of a :class:`Measurement` (or any 3-tuple).
+
+    The fields themselves are checked by whoever uses them.
+
+    Raises:
+        ConfigError: ``measurement`` is not a 3-tuple.
+    """
+    if type(measurement) is Measurement:
+        return measurement
+    if not isinstance(measurement, tuple) or len(measurement) != 3:
+        raise ConfigError(
+            "measurement", measurement, "must be a Measurement(t_s, p_act, rotation_act)"
+        )
+    return measurement
+
+
+def check_time(name: str, value: Any) -> float:
+    """A finite real number of seconds."""
+    if type(value) is float and math.isfinite(value):
+        return value
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
+        raise ConfigError(name, value, "must be a real number [s]")
+    if not math.isfinite(float(value)):
+        raise ConfigError(name, value, "must be finite")
+    return float(value)
+
+
+def check_number(name: str, value: Any, *, positive: bool = False) -> float:
+    """A finite real number >= 0 (> 0 with ``positive``), for constructor arguments."""
+    ok_type = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_)
+    )
+    number = float(value) if ok_type else math.nan
+    if not (math.isfinite(number) and (number > 0.0 if positive else number >= 0.0)):
+        raise ConfigError(name, value, "must be finite and " + ("> 0" if positive else ">= 0"))
+    return number

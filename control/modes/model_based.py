@@ -4,9 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from predforce.control.modes.base import CommandGenerator, CommandTarget, Measurement
-from predforce.control.rule import target_command
+from predforce.control.modes.base import (
+    CommandGenerator,
+    CommandTarget,
+    Measurement,
+    check_number,
+    unpack_measurement,
+)
+from predforce.control.rule import check_rotation, target_command
+from predforce.control.tangent.base import MAX_POSITION_M, as_vector3
+from predforce.errors import ConfigError
 from predforce.robots.paths import ConstraintPath
+
+_F64 = np.dtype(np.float64)
+_MAX_POSITION2 = MAX_POSITION_M**2
 
 
 class NominalProjector:
@@ -19,6 +30,12 @@ class NominalProjector:
     def __init__(
         self, path: ConstraintPath, spacing_m: float = 5e-4, search_m: float = 0.05
     ) -> None:
+        if not isinstance(path, ConstraintPath):
+            raise ConfigError("path", path, "must be a ConstraintPath")
+        spacing_m = check_number("spacing_m", spacing_m, positive=True)
+        search_m = check_number("search_m", search_m, positive=True)
+        if path.length_m / spacing_m > 1e7:
+            raise ConfigError("spacing_m", spacing_m, "too fine for the path (> 1e7 points)")
         count = max(2, int(np.ceil(path.length_m / spacing_m)) + 1)
         self._s = np.linspace(0.0, path.length_m, count)
         self._points = path.points(self._s)
@@ -26,7 +43,17 @@ class NominalProjector:
         self._index = 0
 
     def project(self, point: np.ndarray) -> float:
-        """Arc length [m] of the tabulated nominal point nearest ``point``."""
+        """Arc length [m] of the tabulated nominal point nearest ``point``.
+
+        Raises:
+            ConfigError: ``point`` not a finite 3-vector within 1e6 m.
+        """
+        if not (type(point) is np.ndarray and point.dtype is _F64 and point.shape == (3,)):
+            point = as_vector3("p_act", point)
+        x, y, z = point.tolist()
+        if not x * x + y * y + z * z <= _MAX_POSITION2:
+            as_vector3("p_act", point)  # names NaN/inf
+            raise ConfigError("p_act", point, f"must be within {MAX_POSITION_M:g} m of the origin")
         lo = max(0, self._index - self._half_window)
         hi = min(len(self._s), self._index + self._half_window + 1)
         diff = self._points[lo:hi] - point
@@ -39,6 +66,10 @@ class ModelBasedGenerator(CommandGenerator):
 
     The command follows the designed path; any difference between design and the true
     path appears as force across the true path (the weakness the patent addresses).
+    The measured rotation is not used (the target rotation follows the design).
+
+    Raises:
+        ConfigError: a bad constructor argument; in :meth:`target`, a bad measured point.
     """
 
     name = "model-based"
@@ -50,15 +81,16 @@ class ModelBasedGenerator(CommandGenerator):
         target_force_n: float,
         stiffness_n_per_m: float,
     ) -> None:
-        self.nominal_path = nominal_path
-        self.grasp_rotation0 = np.asarray(grasp_rotation0, dtype=float).copy()
-        self.target_force_n = target_force_n
-        self.stiffness_n_per_m = stiffness_n_per_m
         self._projector = NominalProjector(nominal_path)
+        self.nominal_path = nominal_path
+        self.grasp_rotation0 = check_rotation("grasp_rotation0", grasp_rotation0).copy()
+        self.target_force_n = check_number("target_force_n", target_force_n)
+        self.stiffness_n_per_m = check_number("stiffness_n_per_m", stiffness_n_per_m, positive=True)
 
     def target(self, measurement: Measurement) -> CommandTarget:
         """Aim along the nominal tangent from the nominal point nearest Pt."""
-        s_hat = self._projector.project(measurement.p_act)
+        _, p_act, _ = unpack_measurement(measurement)
+        s_hat = self._projector.project(p_act)
         tangent = self.nominal_path.tangent(s_hat)
         return CommandTarget(
             p_target=target_command(

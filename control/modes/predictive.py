@@ -6,10 +6,18 @@ from collections import deque
 
 import numpy as np
 
-from predforce.control.modes.base import CommandGenerator, CommandTarget, Measurement
+from predforce.control.modes.base import (
+    CommandGenerator,
+    CommandTarget,
+    Measurement,
+    check_number,
+    check_time,
+    unpack_measurement,
+)
 from predforce.control.orientation import OrientationFollower
-from predforce.control.rule import target_command
+from predforce.control.rule import check_rotation, target_command
 from predforce.control.tangent import TangentEstimator
+from predforce.errors import ConfigError
 
 
 class PredictiveForceGenerator(CommandGenerator):
@@ -21,6 +29,12 @@ class PredictiveForceGenerator(CommandGenerator):
     The orientation target follows the measured grasp orientation (torque cancellation),
     predicted ``lead_s`` ahead. With no delay (``lead_s = 0``) this is exactly
     ``Pd = Pt + |Fd| T / fp`` and the measured orientation.
+
+    Every argument is checked (ConfigError naming it): the constructor's numbers, and in
+    :meth:`target` the measured point (a finite 3-vector within 1e6 m, see
+    :meth:`TangentEstimator.update`), the rotation (a 3x3 rotation matrix, see
+    :func:`~predforce.control.rule.check_rotation`) and, with ``lead_s > 0``, the time.
+    Before the first estimate (no initial tangent) the tangent is zero and ``Pd = Pt``.
     """
 
     name = "auto"
@@ -34,10 +48,14 @@ class PredictiveForceGenerator(CommandGenerator):
         velocity_window_s: float = 0.05,
         dt_s: float = 0.001,
     ) -> None:
+        if not isinstance(estimator, TangentEstimator):
+            raise ConfigError("estimator", estimator, "must be a TangentEstimator")
         self.estimator = estimator
-        self.target_force_n = target_force_n
-        self.stiffness_n_per_m = stiffness_n_per_m
-        self.lead_s = lead_s
+        self.target_force_n = check_number("target_force_n", target_force_n)
+        self.stiffness_n_per_m = check_number("stiffness_n_per_m", stiffness_n_per_m, positive=True)
+        self.lead_s = check_number("lead_s", lead_s)
+        velocity_window_s = check_number("velocity_window_s", velocity_window_s, positive=True)
+        dt_s = check_number("dt_s", dt_s, positive=True)
         self.orientation = OrientationFollower(window_s=velocity_window_s, dt_s=dt_s)
         self._points: deque[tuple[float, np.ndarray]] = deque(
             maxlen=max(2, round(velocity_window_s / dt_s) + 1)
@@ -48,31 +66,39 @@ class PredictiveForceGenerator(CommandGenerator):
         return (p1 - p0) / (t1 - t0) if t1 > t0 else np.zeros(3)
 
     def target(self, measurement: Measurement) -> CommandTarget:
-        """Run the estimator and the rule on one measurement."""
-        estimate = self.estimator.update(measurement.p_act)
+        """Run the estimator and the rule on one measurement.
+
+        Raises:
+            ConfigError: ``measurement`` not a 3-tuple, ``p_act`` or ``rotation_act`` bad
+                (see the class), ``t_s`` not finite (only used with ``lead_s > 0``).
+        """
+        t_s, p_act, rotation_act = unpack_measurement(measurement)
+        rotation_act = check_rotation("rotation_act", rotation_act)
+        estimate = self.estimator.update(p_act)  # checks p_act
         if self.lead_s == 0.0:
             # No delay to bridge: aim from Pt itself (no prediction needed).
             return CommandTarget(
                 target_command(
-                    measurement.p_act,
+                    p_act,
                     estimate.tangent,
                     self.target_force_n,
                     self.stiffness_n_per_m,
                 ),
-                measurement.rotation_act,
+                rotation_act,
                 estimate.tangent,
                 estimate.valid,
             )
-        self.orientation.update(measurement.rotation_act)
-        self._points.append((measurement.t_s, measurement.p_act))
+        p_act = np.array(p_act, dtype=np.float64)  # (checked by the estimator)
+        self.orientation.update(rotation_act)
+        self._points.append((check_time("t_s", t_s), p_act))
         velocity = self._velocity()
         speed_m_per_s = max(0.0, float(velocity @ estimate.tangent))
         ahead_m = speed_m_per_s * self.lead_s
         tangent = self.estimator.predict(ahead_m) if ahead_m > 0.0 else estimate.tangent
-        p_ahead = measurement.p_act + ahead_m * tangent
+        p_ahead = p_act + ahead_m * tangent
         return CommandTarget(
             p_target=target_command(p_ahead, tangent, self.target_force_n, self.stiffness_n_per_m),
-            rotation_target=self.orientation.predict(measurement.rotation_act, self.lead_s),
+            rotation_target=self.orientation.predict(rotation_act, self.lead_s),
             tangent=tangent,
             tangent_valid=estimate.valid,
         )
