@@ -1,4 +1,15 @@
-"""The ``predforce`` command: a thin layer over the library."""
+"""The ``predforce`` command: a thin layer over the library.
+
+Every bad argument ends the command with one line on stderr that names the option and
+the value, and exit status 2, before anything runs: a malformed value (``--duration-s
+abc``, an unknown ``--mode``) is argparse's (``predforce run: error: argument ...``); a
+value out of range (negative, NaN or infinite ``--delay-s``, an unknown ``--robot``) is
+the scenario's validation, reported under the option (``--delay-s=nan: must be finite
+(scenario field delay_s)``); a scenario or grid file that is missing or not text, an
+``--out`` that is a file or cannot be created or written, an ``--html`` that is a
+folder, a ``--port`` or ``--jobs`` out of range are checked here. Later failures of the
+file system (a full disk) are one line too, with exit status 1.
+"""
 
 from __future__ import annotations
 
@@ -8,9 +19,10 @@ import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any, NoReturn
 
 from predforce.control.operators import OPERATOR_MODELS
-from predforce.errors import PredforceError
+from predforce.errors import ConfigError, PredforceError
 from predforce.scenario import (
     MODES,
     OPERATORS,
@@ -20,9 +32,31 @@ from predforce.scenario import (
     load_scenario,
 )
 
+#: Scenario fields that ``predforce run`` options override, and the option of each.
+OVERRIDE_OPTIONS: dict[str, str] = {
+    "mode": "--mode",
+    "robot": "--robot",
+    "delay_s": "--delay-s",
+    "duration_s": "--duration-s",
+    "seed": "--seed",
+    "solver": "--solver",
+    "measurement_noise_m": "--noise-m",
+    "operator": "--operator",
+    "device_rotation_deg": "--device-rotation-deg",
+    "delay_compensation": "--delay-compensation",
+    "generator_placement": "--placement",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (with a pointer to --help)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see: {self.prog} --help)\n")
+
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="predforce",
         description="Predictive-force control for constrained-trajectory work.",
     )
@@ -89,10 +123,60 @@ def _cmd_scenarios() -> int:
     return 0
 
 
+def _check_text_file(path: str | Path, option: str) -> None:
+    """An existing file must be readable UTF-8 text (a missing one is the loader's error)."""
+    path = Path(path)
+    if not path.is_file():
+        return
+    try:
+        path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as error:
+        raise ConfigError(
+            option, str(path), f"not a UTF-8 text file (byte {error.start}); expected YAML/JSON"
+        ) from None
+    except OSError as error:
+        raise ConfigError(option, str(path), f"cannot read it: {error.strerror}") from None
+
+
+def _check_out_dir(path: Path, option: str) -> None:
+    """``path`` is (or is created as) a folder we can write in."""
+    if path.exists() and not path.is_dir():
+        raise ConfigError(option, str(path), "exists and is not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ConfigError(
+            option, str(path), f"cannot create the folder: {error.strerror}"
+        ) from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise ConfigError(option, str(path), "the folder is not writable")
+
+
+def _check_out_file(path: Path, option: str) -> None:
+    """``path`` can be written as a file (its folder may still have to be created)."""
+    if path.is_dir():
+        raise ConfigError(option, str(path), "is a folder; give a file name")
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ConfigError(option, str(path), f"{parent} is not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError(option, str(path), f"cannot write in {parent}")
+
+
+def _check_int_range(value: int | None, option: str, lo: int, hi: int) -> None:
+    if value is not None and not lo <= value <= hi:
+        raise ConfigError(option, value, f"must be between {lo} and {hi}")
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from predforce.sweep import load_grid, run_sweep
 
+    _check_int_range(args.jobs, "--jobs", 1, 4096)
+    _check_text_file(args.grid, "grid")
     sweep = load_grid(args.grid)
+    _check_out_dir(args.out, "--out")
 
     def on_start(done: int, to_run: int) -> None:
         print(f"sweep: {len(sweep.runs)} runs, {done} already done, {to_run} to run", flush=True)
@@ -121,7 +205,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from predforce.simulation import simulate
     from predforce.viz.plots import plot_run
 
-    scenario = load_scenario(args.scenario).with_overrides(
+    if args.scenario is not None:
+        _check_text_file(args.scenario, "scenario")
+    scenario = _with_overrides(
+        load_scenario(args.scenario),
         mode=args.mode,
         robot=args.robot,
         delay_s=args.delay_s,
@@ -136,6 +223,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
         else args.delay_compensation == "on",
         generator_placement=args.placement,
     )
+    _check_int_range(args.port, "--port", 1, 65535)
+    if not args.host.strip():
+        raise ConfigError("--host", args.host, "must not be empty")
+    if args.html is not None:
+        _check_out_file(args.html, "--html")
+    _check_out_dir(args.out, "--out")
     total = round(scenario.duration_s / scenario.dt_s)
     live = None
     if args.viz:
@@ -180,9 +273,30 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _with_overrides(scenario: Any, **overrides: Any) -> Any:
+    """``scenario.with_overrides(...)``, with an error in an override named by its option."""
+    try:
+        return scenario.with_overrides(**overrides)
+    except ConfigError as error:
+        given = {k for k, v in overrides.items() if v is not None}
+        if error.field in given:
+            option = OVERRIDE_OPTIONS[error.field]
+            raise ConfigError(
+                option, error.value, f"{error.reason} (scenario field {error.field})"
+            ) from None
+        if error.field == "dt_s" and "duration_s" in given:
+            raise ConfigError(
+                "--duration-s",
+                overrides["duration_s"],
+                f"shorter than the scenario's dt_s={error.value}",
+            ) from None
+        raise
+
+
 def _cmd_replay(args: argparse.Namespace) -> int:
     from predforce.viz.replay import write_replay
 
+    _check_out_file(args.html, "--html")
     print(f"wrote {write_replay(args.run_dir, args.html)}")
     return 0
 
@@ -226,6 +340,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         # The reader went away (e.g. `predforce scenarios | head`): not an error.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as error:
+        # The file system failed after the checks (disk full, a folder removed, ...).
+        print(f"predforce: error: {error}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("predforce: interrupted; log.csv and metrics.json were written", file=sys.stderr)
         return 130

@@ -8,6 +8,7 @@ inside numpy or Pinocchio, and never a NaN passed on.
 from __future__ import annotations
 
 import math
+import os
 from typing import Any
 
 import numpy as np
@@ -679,3 +680,138 @@ def test_robot_calls_check_the_configuration() -> None:
     with pytest.raises(ConfigError) as info:
         load_robot("panda", base_pose=np.eye(4))  # type: ignore[arg-type]
     assert info.value.field == "base_pose"
+
+
+# ========================================================================= the CLI
+def _cli(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
+    """Exit status and stderr of ``predforce argv`` (argparse errors exit, others return)."""
+    from predforce.cli import main
+
+    try:
+        status = main(argv)
+    except SystemExit as stop:
+        status = int(stop.code or 0)
+    err = capsys.readouterr().err
+    return status, err
+
+
+def _assert_one_line_error(status: int, err: str, *words: str) -> None:
+    assert status == 2, err
+    assert err.count("\n") == 1 and err.endswith("\n"), err
+    assert "Traceback" not in err
+    for word in words:
+        assert word in err, (word, err)
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["--delay-s", "-1"], ("--delay-s=-1.0", "delay_s")),
+        (["--delay-s", "nan"], ("--delay-s=nan", "finite")),
+        (["--delay-s", "inf"], ("--delay-s=inf", "finite")),
+        (["--delay-s=-inf"], ("--delay-s=-inf", "finite")),  # ("-inf" alone looks like an option)
+        (["--delay-s", "-inf"], ("argument --delay-s: expected one argument",)),
+        (["--delay-s", "1e400"], ("--delay-s=inf",)),
+        (["--delay-s", "one"], ("argument --delay-s", "'one'")),
+        (["--duration-s", "abc"], ("argument --duration-s", "'abc'")),
+        (["--duration-s", "0"], ("--duration-s=0.0",)),
+        (["--duration-s", "nan"], ("--duration-s=nan",)),
+        (["--duration-s", "1e-6"], ("--duration-s=1e-06", "dt_s")),
+        (["--mode", "telepathy"], ("argument --mode", "'telepathy'")),
+        (["--robot", "r2d2"], ("--robot='r2d2'", "panda")),
+        (["--seed", "-1"], ("--seed=-1",)),
+        (["--seed", "1.5"], ("argument --seed", "'1.5'")),
+        (["--noise-m", "nan"], ("--noise-m=nan", "measurement_noise_m")),
+        (["--noise-m", "1"], ("--noise-m=1.0",)),
+        (["--device-rotation-deg", "inf"], ("--device-rotation-deg=inf",)),
+        (["--solver", "cplex"], ("argument --solver", "'cplex'")),
+        (["--operator", "robot"], ("argument --operator", "'robot'")),
+        (["--placement", "moon"], ("argument --placement", "'moon'")),
+        (["--delay-compensation", "maybe"], ("argument --delay-compensation", "'maybe'")),
+        (["--port", "0"], ("--port=0",)),
+        (["--port", "70000"], ("--port=70000",)),
+        (["--port", "http"], ("argument --port", "'http'")),
+        (["--host", " "], ("--host=' '",)),
+        (["--frobnicate"], ("unrecognized arguments: --frobnicate",)),
+        (["no-such-scenario"], ("scenario='no-such-scenario'", "built-ins")),
+    ],
+)
+def test_cli_run_bad_options(
+    argv: list[str], words: tuple[str, ...], tmp_path: Any, capsys: pytest.CaptureFixture[str]
+) -> None:
+    status, err = _cli(["run", *argv, "--out", str(tmp_path / "out"), "--quiet"], capsys)
+    _assert_one_line_error(status, err, *words)
+    assert not (tmp_path / "out" / "log.csv").exists()  # nothing ran
+
+
+def test_cli_bad_files_and_folders(tmp_path: Any, capsys: pytest.CaptureFixture[str]) -> None:
+    binary = tmp_path / "scenario.yaml"
+    binary.write_bytes(b"\x84\xff\x00garbage")
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    a_dir = tmp_path / "a_dir"
+    a_dir.mkdir()
+    cases = [
+        (["run", str(binary)], ("scenario=", "not a UTF-8 text file")),
+        (["run", str(a_dir)], ("scenario=", "no such file")),
+        (["run", "--out", str(a_file)], ("--out=", "exists and is not a folder")),
+        (["run", "--out", str(a_file / "sub")], ("--out=", "cannot create the folder")),
+        (["run", "--html", str(a_dir)], ("--html=", "is a folder")),
+        (["run", "--html", str(a_file / "x.html")], ("--html=", "is not a folder")),
+        (["replay", str(tmp_path / "missing"), "--html", str(tmp_path / "r.html")], ("run_dir=",)),
+        (["replay", str(a_dir), "--html", str(a_dir)], ("--html=", "is a folder")),
+        (["sweep", str(tmp_path / "missing.yaml"), "--out", str(a_dir)], ("grid=", "no such file")),
+        (["sweep", str(binary), "--out", str(a_dir)], ("grid=", "not a UTF-8 text file")),
+        (["sweep", str(binary), "--out", str(a_dir), "--jobs", "0"], ("--jobs=0",)),
+        (["sweep", str(binary), "--out", str(a_dir), "--jobs", "x"], ("argument --jobs",)),
+        (["sweep", str(binary)], ("the following arguments are required: --out",)),
+        (["teleport"], ("invalid choice: 'teleport'",)),
+    ]
+    for argv, words in cases:
+        out = [] if "--out" in argv or argv[0] != "run" else ["--out", str(tmp_path / "o")]
+        status, err = _cli([*argv, *out], capsys)
+        _assert_one_line_error(status, err, *words)
+
+
+@pytest.mark.skipif(
+    not hasattr(os, "geteuid") or os.geteuid() == 0, reason="root may write anywhere"
+)
+def test_cli_unwritable_out_folder(tmp_path: Any, capsys: pytest.CaptureFixture[str]) -> None:
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        status, err = _cli(["run", "--out", str(locked), "--quiet"], capsys)
+        _assert_one_line_error(status, err, "--out=", "not writable")
+        status, err = _cli(["run", "--out", str(locked / "sub"), "--quiet"], capsys)
+        _assert_one_line_error(status, err, "--out=", "cannot create the folder")
+    finally:
+        locked.chmod(0o700)
+
+
+def test_cli_bad_value_in_a_scenario_file_names_the_field(
+    tmp_path: Any, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scenario = tmp_path / "kink.yaml"
+    scenario.write_text(
+        "path: {type: polyline, points: [[0.45, -0.1, 0.3], [0.55, -0.1, 0.3], [0.55, 0.0, 0.3]]}\n"
+    )
+    status, err = _cli(["run", str(scenario), "--out", str(tmp_path / "o")], capsys)
+    _assert_one_line_error(status, err, "path.points[1]=[0.55, -0.1, 0.3]", "max_kink_deg")
+
+
+def test_cli_error_through_the_console_entry_point(tmp_path: Any) -> None:
+    import subprocess
+    import sys
+
+    completed = subprocess.run(
+        [sys.executable, "-m", "predforce.cli", "run", "--delay-s", "nan", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert completed.returncode == 2
+    assert completed.stderr == (
+        "predforce: error: --delay-s=nan: must be finite (scenario field delay_s)\n"
+    )
