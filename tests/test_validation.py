@@ -228,6 +228,22 @@ def test_a_kink_at_a_compound_join_is_a_latch_and_accepted() -> None:
     }
     path = path_from_spec(spec)
     assert path.latches_s == pytest.approx((0.1,))
+    assert path.join_turns_rad() == pytest.approx((math.pi / 2,))  # for a scenario check
+
+
+def test_numbers_yaml_reads_as_text_get_a_hint() -> None:
+    import yaml
+
+    spec = yaml.safe_load("{type: polyline, points: [[0.45, 0, 0.3], [0.5, 1e-3, 0.3]]}")
+    err = _field(spec)
+    assert err.field == "path.points[1]"
+    assert "write 1.0e-3" in err.reason
+    spec = yaml.safe_load(
+        "{type: slide, start: [0.45, 0, 0.3], direction: [1, 0, 0], length_m: 1e-1}"
+    )
+    err = _field(spec)
+    assert (err.field, err.value) == ("path.length_m", "1e-1")
+    assert "YAML" in err.reason
 
 
 def test_a_kink_inside_a_stage_names_the_stage() -> None:

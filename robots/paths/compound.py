@@ -20,6 +20,7 @@ followed by the stages' own latches, sorted.
 from __future__ import annotations
 
 import bisect
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -100,6 +101,19 @@ class CompoundPath(ConstraintPath):
     def stages(self) -> tuple[ConstraintPath, ...]:
         """The stages, untranslated, in order."""
         return self._stages
+
+    def join_turns_rad(self) -> tuple[float, ...]:
+        """Angle [rad] between the tangents either side of each join ``S_1 .. S_{n-1}``.
+
+        A join is a latch, so a kink there is allowed (the hybrid mode hands it to the
+        operator); in automatic mode the force along the new stage right after the join is
+        about ``|Fd| cos(turn)``, which must exceed the latch release force and friction.
+        """
+        turns = []
+        for before, after in zip(self._stages[:-1], self._stages[1:], strict=True):
+            cos = float(before.tangent(before.length_m) @ after.tangent(0.0))
+            turns.append(math.acos(min(1.0, max(-1.0, cos))))
+        return tuple(turns)
 
     @property
     def stage_starts_s(self) -> tuple[float, ...]:

@@ -144,6 +144,20 @@ def clamp_s_array(s: ArrayLike, length_m: float) -> FloatArray:
     return np.clip(arr, 0.0, length_m)
 
 
+_YAML_HINT = " (YAML reads 1e-3 as text: write 1.0e-3)"
+
+
+def _numeric_text(value: Any) -> bool:
+    """Whether ``value`` is a string that reads as a number (a YAML 1.1 ``1e-3``)."""
+    if not isinstance(value, str):
+        return False
+    try:
+        float(value)
+    except ValueError:
+        return False
+    return True
+
+
 def as_vector3(value: Any, field: str) -> FloatArray:
     """Validate a finite 3-vector and return a float64 copy, else ConfigError(field)."""
     if isinstance(value, (str, bytes)):
@@ -154,8 +168,9 @@ def as_vector3(value: Any, field: str) -> FloatArray:
     elif isinstance(value, (list, tuple)) and any(
         isinstance(x, (str, bytes, bool, complex)) or x is None for x in value
     ):
+        hint = _YAML_HINT if any(_numeric_text(x) for x in value) else ""
         raise ConfigError(
-            field, value, "coordinates must be real numbers (not strings/bools/null/complex)"
+            field, value, "coordinates must be real numbers (not strings/bools/null/complex)" + hint
         )
     try:
         arr = np.array(value, dtype=np.float64)
@@ -280,7 +295,8 @@ def as_finite_float(value: Any, field: str, limit: float | None = None) -> float
     """Validate a finite real number (bools, strings and complex numbers rejected),
     with ``|x| <= limit`` when a limit is given."""
     if isinstance(value, (bool, str, bytes, complex)) or value is None:
-        raise ConfigError(field, value, "expected a finite number")
+        hint = _YAML_HINT if _numeric_text(value) else ""
+        raise ConfigError(field, value, "expected a finite number" + hint)
     if isinstance(value, (np.ndarray, np.generic)) and value.dtype.kind not in "fiu":
         raise ConfigError(field, value, "expected a finite number")
     try:
