@@ -412,6 +412,19 @@ def test_make_estimator_bad_arguments(name: Any, params: dict, field: str) -> No
     assert info.value.field == field
 
 
+def test_estimator_params_from_a_scenario_file_build_an_estimator() -> None:
+    from predforce.scenario import scenario_from_dict
+
+    scenario = scenario_from_dict(
+        {
+            "path": {"type": "slide", "start": START, "direction": [1, 0, 0], "length_m": 0.1},
+            "estimator_params": {"flip_confirm_samples": 3, "window_m": 0.05},
+        }
+    )  # (the scenario keeps every estimator parameter as a float)
+    estimator = make_estimator(scenario.estimator, **scenario.estimator_params)
+    assert estimator.flip_confirm_samples == 3
+
+
 @pytest.mark.parametrize("name", ESTIMATOR_NAMES)
 @pytest.mark.parametrize("ahead", [math.nan, math.inf, "1", None])
 def test_estimator_predict_rejects_bad_distances(name: str, ahead: Any) -> None:

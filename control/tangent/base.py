@@ -207,10 +207,15 @@ class TangentEstimator(ABC):
         turn = check_positive("max_turn_rad", max_turn_rad)
         if turn > math.pi:
             raise ConfigError("max_turn_rad", max_turn_rad, "must be <= pi")
+        # (an integral float is fine: scenario files give every estimator parameter as one)
+        integral = isinstance(flip_confirm_samples, (int, np.integer)) or (
+            isinstance(flip_confirm_samples, (float, np.floating))
+            and float(flip_confirm_samples).is_integer()
+        )
         if (
-            isinstance(flip_confirm_samples, bool)
-            or not isinstance(flip_confirm_samples, (int, np.integer))
-            or flip_confirm_samples < 1
+            isinstance(flip_confirm_samples, (bool, np.bool_))
+            or not integral
+            or not 1 <= flip_confirm_samples <= 1_000_000
         ):
             raise ConfigError("flip_confirm_samples", flip_confirm_samples, "must be an int >= 1")
         history = check_positive("history_m", history_m, allow_zero=True)
