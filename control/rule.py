@@ -39,6 +39,7 @@ _SHAPE33 = (3, 3)
 UNIT_TOLERANCE = 1e-6
 """Largest accepted ``| |T|^2 - 1 |`` of a tangent, and ``|tr(R^T R) - 3|``, ``|det R - 1|``
 of a rotation."""
+_MAX_TRACE = 3.0 + UNIT_TOLERANCE
 
 
 def _vector(name: str, value: object) -> np.ndarray:
@@ -211,15 +212,24 @@ def turn_toward(
 ) -> np.ndarray:
     """Rotate ``rotation_from`` toward ``rotation_to`` by at most ``max_turn_rad``.
 
-    ``rotation_to`` is checked to be a rotation every call (about 0.5 us); ``rotation_from``
-    (in a loop: the previous result) is checked for shape every call and for being a
-    rotation when the turn is limited (when it shapes the result).
+    Both matrices are checked for shape, dtype and finiteness every call. That they are
+    rotations (:func:`check_rotation`, about 0.8 us each) is checked when the turn is
+    limited, i.e. when they are composed; within the limit ``rotation_to`` is returned as
+    given (the generators check the rotations they take in). The within-limit test
+    ``(tr(R_to R_from^T) - 1) / 2 >= cos(max_turn_rad)``, with ``tr <= 3``, passes a
+    scaled, zero or mirrored matrix only if its trace product with ``rotation_from`` is
+    that of a rotation within the limit.
 
     Raises:
-        ConfigError: a matrix that is not a 3x3 rotation (see :func:`check_rotation`), or
-            ``max_turn_rad`` not a number >= 0.
+        ConfigError: a matrix that is not 3x3, real and finite, or (when composed) not a
+            rotation; ``max_turn_rad`` not a number >= 0.
     """
-    rotation_to, to = _rotation(rotation_to)
+    if not (
+        type(rotation_to) is np.ndarray
+        and rotation_to.dtype is _F64
+        and rotation_to.shape == _SHAPE33
+    ):
+        rotation_to = check_rotation("rotation_to", rotation_to)
     if not (
         type(rotation_from) is np.ndarray
         and rotation_from.dtype is _F64
@@ -229,12 +239,11 @@ def turn_toward(
     if type(max_turn_rad) is not float or not max_turn_rad >= 0.0:
         max_turn_rad = _scalar("max_turn_rad", max_turn_rad, allow_inf=True)
     # cos(angle) = (trace(to from^T) - 1) / 2, and trace(A B^T) = sum(A * B): the common
-    # case (within the limit) costs one dot product (on plain floats).
-    (a, b, c), (d, e, f), (g, h, i) = to
-    (a_, b_, c_), (d_, e_, f_), (g_, h_, i_) = rotation_from.tolist()
-    dot = a * a_ + b * b_ + c * c_ + d * d_ + e * e_ + f * f_ + g * g_ + h * h_ + i * i_
-    if (dot - 1.0) * 0.5 >= math.cos(min(max_turn_rad, math.pi)):
+    # case (within the limit) costs one dot product. NaN or inf fail both tests.
+    trace = float(np.vdot(rotation_to, rotation_from))
+    if trace <= _MAX_TRACE and (trace - 1.0) * 0.5 >= math.cos(min(max_turn_rad, math.pi)):
         return rotation_to
+    rotation_to = check_rotation("rotation_to", rotation_to)
     rotation_from = check_rotation("rotation_from", rotation_from)
     error = pin.log3(rotation_to @ rotation_from.T)
     angle = float(np.linalg.norm(error))
