@@ -8,7 +8,10 @@ cycle_clock         one row per cycle: ``t`` is exactly ``k dt_s`` for row ``k``
 joint_limits        every joint within its limits (a joint that started outside never
                     goes farther out)
 joint_speed         ``|q_k - q_{k-1}| / dt_s`` within the joint speed limits
-command_step        ``|Pc_k - Pc_{k-1}|`` within the command rate limit (speed x dt_s)
+command_step        the command sent (``cmd_*``) moves by no more than the rate limit
+                    (speed x dt_s) per cycle, whatever the source and across switches
+tool_step           the tool (``pc_*``) moves by no more than the arm's speed cap
+                    (:data:`~predforce.simulation.TOOL_SPEED_CAP_M_PER_S`) per cycle
 force_limit         supervised runs: ``|F|`` above the supervisor's force limit for no
                     more consecutive cycles than its reaction needs (the delay there and
                     back, plus the way back to zero force at the rate limit)
@@ -26,7 +29,8 @@ from typing import NamedTuple
 import numpy as np
 
 from predforce.control.supervisor import supervisor_limits
-from predforce.simulation import RunResult
+from predforce.runlog import log_columns
+from predforce.simulation import TOOL_SPEED_CAP_M_PER_S, RunResult
 
 SPEED_TOLERANCE = 1e-6
 """Relative tolerance of the speed checks (QP solver accuracy)."""
@@ -81,12 +85,14 @@ def check_invariants(result: RunResult) -> list[Violation]:
         "a joint faster than its speed limit",
     )
     max_step_m = scenario.max_command_speed_m_per_s * dt_s
-    step = np.linalg.norm(np.diff(numeric[:, 5:8], axis=0), axis=1)
-    first(
-        "command_step",
-        np.concatenate(([False], step > max_step_m * (1 + SPEED_TOLERANCE) + STEP_TOLERANCE_M)),
-        f"|dPc| above {max_step_m:g} m",
-    )
+    c0 = log_columns(nq).index("cmd_x") - 1
+    for name, columns, limit_m in (
+        ("command_step", slice(c0, c0 + 3), max_step_m),
+        ("tool_step", slice(5, 8), TOOL_SPEED_CAP_M_PER_S * dt_s),
+    ):
+        step = np.linalg.norm(np.diff(numeric[:, columns], axis=0), axis=1)
+        too_far = step > limit_m * (1 + SPEED_TOLERANCE) + STEP_TOLERANCE_M
+        first(name, np.concatenate(([False], too_far)), f"a step above {limit_m:g} m")
     if scenario.mode == "hybrid" or (scenario.supervised and scenario.mode in ("auto", "manual")):
         _check_force_limit(result, numeric, first)
     return violations

@@ -46,6 +46,15 @@ in a handover (1 when none), ``sup_action`` the supervisor's action (0 none, 1 r
 ``predforce.control.supervisor.CAUSES.index(cause) + 1``)."""
 
 
+COMMAND_COLUMNS = ("cmd_x", "cmd_y", "cmd_z", "meas_reject", "stale_hold")
+"""After the hybrid columns: ``cmd_*`` the command sent this cycle [m] (the rate-limited
+command; ``pc_*`` is where the arm's tool is), ``meas_reject`` why the measurement guard
+rejected this cycle's sample (0 accepted, else
+``predforce.control.measurement_guard.FAULT_REASONS.index(reason) + 1``, or
+``len(FAULT_REASONS) + 1`` for a duplicate) and ``stale_hold`` 1 when the command is held
+because the measurement is stale."""
+
+
 def log_columns(nq: int) -> tuple[str, ...]:
     """Column names: the contract's columns, then q0..q{nq-1}, then predforce's extras."""
     return (
@@ -54,6 +63,7 @@ def log_columns(nq: int) -> tuple[str, ...]:
         + EXTRA_COLUMNS
         + ASSIST_COLUMNS
         + HYBRID_COLUMNS
+        + COMMAND_COLUMNS
     )
 
 

@@ -74,7 +74,7 @@ from predforce.robots.sensor import PointSensor
 from predforce.robots.start_configs import outside_limits_start, singular_start
 from predforce.robots.truss import TrussPlant
 from predforce.run_record import RunRecord
-from predforce.runlog import ASSIST_COLUMNS, RunLog
+from predforce.runlog import ASSIST_COLUMNS, HYBRID_COLUMNS, RunLog
 from predforce.scenario import Scenario
 
 REACH_CHECK_SAMPLES = 9
@@ -292,6 +292,13 @@ def make_source(scenario: Scenario, rng: np.random.Generator) -> InputSource:
     return open_device(scenario.operator)
 
 
+_REJECT_CODES = {reason: i + 1 for i, reason in enumerate((*FAULT_REASONS, "duplicate"))}
+TOOL_SPEED_CAP_M_PER_S = 1.0
+TOOL_RATE_CAP_RAD_PER_S = 2.0
+"""The arm's caps on the tool's speed and turn rate, above the command's rate limits: room
+to catch up a lag (after a singularity, a joint limit, lost packets). Measured: caps at the
+command's own limits (0.25 m/s, 1 rad/s) leave a UR5 started in its wrist singularity
+stuck there; their ratio matters (2 rad per m escapes, 4 does not)."""
 GATE_NOISE_SIGMAS = 8.5
 """Jump gate allowance per noise sigma: the difference of two noisy samples has sigma
 sqrt(2) per axis, so 8.5 sigmas are 6 of its sigmas (chi with 3 degrees of freedom)."""
@@ -342,11 +349,11 @@ def simulate(
         min(scenario.manual_max_speed_m_per_s, scenario.max_command_speed_m_per_s),
         scenario.max_command_rate_rad_per_s,
     )
-    controller = ArmController(  # the arm follows the command at the command's rate limit
+    controller = ArmController(
         robot,
         solver=scenario.solver,
-        max_tool_speed_m_per_s=scenario.max_command_speed_m_per_s,
-        max_tool_rate_rad_per_s=scenario.max_command_rate_rad_per_s,
+        max_tool_speed_m_per_s=TOOL_SPEED_CAP_M_PER_S,
+        max_tool_rate_rad_per_s=TOOL_RATE_CAP_RAD_PER_S,
     )
     plant = build_plant(scenario, true_path)
     rate = RateLimit(scenario.max_command_speed_m_per_s, scenario.max_command_rate_rad_per_s)
@@ -427,10 +434,12 @@ def simulate(
         else CUE_LOG_EVERY
     )
     h0 = a0 + len(ASSIST_COLUMNS)  # first hybrid column
+    c0 = h0 + len(HYBRID_COLUMNS)  # first command column
     row[h0:] = 0.0
     commander = _hybrid_commander(scenario, generator, robot, q, source) if hybrid else None
     onboard_measured = (0.0, first.point, first.rotation @ setup.grasp_rotation0)
     target = CommandTarget(p_sent, rotation_sent, _initial_tangent(scenario, setup), False)
+    sensor_guard.anchor(-dt_s, first.point)  # the grasp point is known at the start
     was_stale = False
     device_events = 0
     stale_cycles = 0
@@ -454,6 +463,7 @@ def simulate(
             rotation_grasp = state.rotation @ setup.grasp_rotation0
             t_meas, p_raw = sensor.read(t_s, p_act)
             rejected = sensor_guard.check(t_meas, p_raw)
+            row[c0 + 3] = 0 if rejected is None else _REJECT_CODES[rejected]
             if rejected is None:
                 p_meas = point_filter.update(p_raw)
                 onboard_measured = (t_meas, p_meas, rotation_grasp)
@@ -523,6 +533,8 @@ def simulate(
                 )
                 row[h0 + 2] = supervisor.action
             p_sent = step_toward(p_sent, target.p_target, max_step_m)
+            row[c0 : c0 + 3] = p_sent
+            row[c0 + 4] = stale and source is None
             rotation_sent = turn_toward(rotation_sent, target.rotation_target, max_turn_rad)
             sent = SentCommand(t_s, p_sent, rotation_sent)
             history.append(sent)
@@ -557,7 +569,7 @@ def simulate(
                 _assist_row(row, a0, view, deflection, device_ok)
             if commander is not None:
                 commander.observe(force, torque, q, result.success)
-                row[h0:] = commander.log_values()
+                row[h0:c0] = commander.log_values()
                 log.append(commander.source.value, row)
             else:
                 log.append(scenario.mode, row)

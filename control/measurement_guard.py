@@ -11,6 +11,7 @@ reason          condition                                                    cou
 =============== ============================================================ ===========
 shape           the point is not 3 numbers (or the time not a number)        fault
 non_finite      NaN or inf in the point or the time                          fault
+out_of_range    a point farther than ``MAX_RANGE_M`` from the origin         fault
 time_backwards  the time is earlier than the last accepted sample's          fault
 duplicate       the same time as the last accepted sample (a resent packet)  not new
 jump            farther from the last accepted point than ``gate_m`` plus    fault
@@ -33,8 +34,10 @@ import numpy as np
 
 from predforce.errors import ConfigError
 
-FAULT_REASONS = ("shape", "non_finite", "time_backwards", "jump", "frozen")
+FAULT_REASONS = ("shape", "non_finite", "time_backwards", "jump", "frozen", "out_of_range")
 """Rejections that are faults of the stream (``duplicate`` is only a sample not new)."""
+MAX_RANGE_M = 1e6
+"""Farthest plausible point from the world origin [m] (the path coordinates' bound)."""
 
 
 def _positive(name: str, value: float, *, allow_zero: bool = False) -> float:
@@ -84,6 +87,11 @@ class MeasurementGuard:
         self._raw_previous: np.ndarray | None = None
         self._identical = 0
 
+    def anchor(self, t_s: float, point: np.ndarray) -> None:
+        """Start from a known sample (e.g. the grasp point), so a first outlier is caught."""
+        self._last_t_s = float(t_s)
+        self._last_point = np.array(point, dtype=np.float64)
+
     @property
     def faults(self) -> int:
         """Number of samples rejected as faults (every reason but ``duplicate``)."""
@@ -125,8 +133,13 @@ class MeasurementGuard:
                 return "shape", None
             if p.shape != (3,):
                 return "shape", None
-        if not math.isfinite(p @ p):
-            return "non_finite", None
+        x, y, z = p.tolist()
+        r2 = x * x + y * y + z * z  # plain floats: an overflow is inf, not a warning
+        if not math.isfinite(r2):
+            finite = math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
+            return ("out_of_range" if finite else "non_finite"), None
+        if r2 > MAX_RANGE_M * MAX_RANGE_M:
+            return "out_of_range", None
         if t_s < self._last_t_s:
             return "time_backwards", None
         if t_s == self._last_t_s:

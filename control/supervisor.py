@@ -8,7 +8,7 @@ cause               condition                                              react
 force_limit         ``|F| > force_limit_n``                                RELAX
 torque_limit        ``|tau| > torque_limit_n_m``                           RELAX
 joint_margin        a joint within ``joint_margin_rad`` of its limit (one  STOP
-                    outside its limits at the start is exempt until it
+                    at or past its limits at the start is exempt until it
                     is clear of the margin: the QP brings it back)
 qp_failure          the joint-velocity QP failed this cycle                HOLD
 estimate_invalid    automation in use and the tangent invalid for longer   HOLD
@@ -215,7 +215,7 @@ class SafetySupervisor:
         # A joint outside its limits at the start is being brought back by the QP: it is
         # exempt until it is clear of the margin.
         if self._recovering is None:
-            self._recovering = margin < 0.0
+            self._recovering = margin <= 0.0
         self._recovering &= margin < lim.joint_margin_rad
         close = np.flatnonzero((margin < lim.joint_margin_rad) & ~self._recovering)
         if close.size:

@@ -68,7 +68,10 @@ def test_manual_run_with_a_failing_device_logs_and_holds() -> None:
             return [3.0, 0, 0, 0, 0, 0]
         return [0.0, -0.3, 0.0, 0.0, 0.0, 0.0]
 
-    scenario = load_scenario("hinge-panel").with_overrides(mode="manual", duration_s=1.5)
+    # The device path alone: the supervisor would relax this blind push at 0.33 s.
+    scenario = load_scenario("hinge-panel").with_overrides(
+        mode="manual", duration_s=1.5, supervised=False
+    )
     result = simulate(scenario, source=DeviceSource(ScriptedDevice(script, scenario.dt_s)))
     log = result.log
     t, ok = log.column("t"), log.column("device_ok")

@@ -109,7 +109,7 @@ class ArmController:
         max_tool_speed_m_per_s: float = 1.0,
         max_tool_rate_rad_per_s: float = 2.0,
         recovery_speed_rad_per_s: float = 0.2,
-        recovery_weight: float = 1.0,
+        recovery_weight: float = 0.01,
         solver_options: dict | None = None,
     ) -> None:
         if not isinstance(robot, Robot):

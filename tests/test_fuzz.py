@@ -1,0 +1,189 @@
+"""Whole-loop property-based fuzzing: random paths, parameters, delays, switches and faults.
+
+Every generated scenario is run in closed loop and its log checked against every invariant
+of :mod:`predforce.invariants` (no NaN, joint position and speed limits, command step
+within the rate limit, force above the supervisor's limit no longer than its reaction,
+one row per cycle). A scenario the validation rejects (a random path out of reach, a
+spline with a kink) must be rejected with a ConfigError, and is counted, not run.
+
+``pytest -m slow tests/test_fuzz.py -s`` runs 1,150 scenarios (at least 1,000 of them in
+closed loop, the rest rejected at validation) and prints the tally; the default run checks
+a fixed sample of 25.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from functools import cache
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from predforce.errors import ConfigError
+from predforce.invariants import check_invariants
+from predforce.robots.registry import load_robot
+from predforce.scenario import scenario_from_dict
+from predforce.simulation import simulate
+
+ROBOTS = ("panda", "ur5", "ur10", "xarm7")
+TALLY: Counter[str] = Counter()
+
+
+@cache
+def _home_tool_position(robot_name: str) -> tuple[float, float, float]:
+    robot = load_robot(robot_name)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.q_home)
+    return tuple(data.oMf[robot.tool_frame_id].translation)
+
+
+def _unit(draw: st.DrawFn) -> list[float]:
+    v = np.array([draw(st.floats(-1, 1)) for _ in range(3)])
+    while np.linalg.norm(v) < 0.1:
+        v = v + np.array([0.0, 0.0, 0.5])
+    return list(v / np.linalg.norm(v))
+
+
+@st.composite
+def paths(draw: st.DrawFn, center: tuple[float, float, float]) -> dict:
+    """A random smooth path near the robot's home tool point (arc, line or spline)."""
+    c = np.array(center)
+    offset = np.array([draw(st.floats(-0.08, 0.08)) for _ in range(3)])
+    start = c + offset
+    kind = draw(st.sampled_from(["hinge", "slide", "spline"]))
+    if kind == "slide":
+        return {
+            "type": "slide",
+            "start": list(start),
+            "direction": _unit(draw),
+            "length_m": draw(st.floats(0.05, 0.3)),
+        }
+    if kind == "hinge":
+        axis = np.array(_unit(draw))
+        radius_m = draw(st.floats(0.08, 0.6))
+        across = np.cross(axis, _unit(draw))
+        if np.linalg.norm(across) < 1e-3:
+            across = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+        across /= np.linalg.norm(across)
+        return {
+            "type": "hinge",
+            "axis_point": list(start + radius_m * across),
+            "axis_direction": list(axis),
+            "start_point": list(start),
+            "sweep_deg": draw(st.floats(10.0, 60.0)),
+        }
+    count = draw(st.integers(3, 5))
+    heading = np.array(_unit(draw))
+    points = [start]
+    for _ in range(count - 1):
+        turn = np.array([draw(st.floats(-0.4, 0.4)) for _ in range(3)])
+        heading = heading + turn
+        heading /= np.linalg.norm(heading)
+        points.append(points[-1] + draw(st.floats(0.03, 0.1)) * heading)
+    return {"type": "spline", "points": [list(p) for p in points]}
+
+
+@st.composite
+def scenarios(draw: st.DrawFn) -> dict:
+    """A random scenario: robot, path, mode, loop parameters, link, switch and faults."""
+    robot = draw(st.sampled_from(ROBOTS))
+    mode = draw(st.sampled_from(["auto", "auto", "hybrid", "manual"]))
+    dt_s = draw(st.sampled_from([0.001, 0.002]))
+    delay_s = draw(st.sampled_from([0.0, 0.0, 0.005, 0.02, 0.05]))
+    faults: dict = {}
+    if draw(st.booleans()):
+        faults["outlier_rate"] = draw(st.floats(0.0, 0.05))
+        faults["nan_rate"] = draw(st.floats(0.0, 0.02))
+    if draw(st.integers(0, 4)) == 0:
+        faults["freeze_at_s"] = draw(st.floats(0.0, 0.5))
+        faults["freeze_for_s"] = draw(st.floats(0.01, 0.5))
+        faults["freeze_kind"] = draw(st.sampled_from(["stamp", "value"]))
+    start = draw(st.sampled_from(["ik"] * 8 + ["singular", "outside-limits"]))
+    if start != "ik":
+        faults["start"] = start
+    if mode != "auto" and draw(st.integers(0, 3)) == 0:
+        at_s = draw(st.floats(0.0, 0.5))
+        faults["device_disconnect_at_s"] = at_s
+        faults["device_reconnect_at_s"] = at_s + draw(st.floats(0.01, 0.5))
+    data = {
+        "robot": robot,
+        "path": draw(paths(_home_tool_position(robot))),
+        "mode": mode,
+        "estimator": draw(st.sampled_from(["circle", "window", "displacement"])),
+        "stiffness_n_per_m": draw(st.floats(500.0, 5000.0)),
+        "target_force_n": draw(st.floats(2.0, 15.0)),
+        "damping_n_s_per_m": draw(st.floats(50.0, 500.0)),
+        "friction_n": draw(st.floats(0.0, 2.0)),
+        "measurement_noise_m": draw(st.sampled_from([0.0, 0.0, 1e-4, 5e-4, 1e-3])),
+        "delay_s": delay_s,
+        "delay_jitter_s": draw(st.sampled_from([0.0, 0.0, 0.005])) if delay_s else 0.0,
+        "packet_loss": draw(st.sampled_from([0.0, 0.0, 0.05, 0.2])),
+        "generator_placement": draw(st.sampled_from(["ground", "onboard"])),
+        "dt_s": dt_s,
+        "duration_s": draw(st.floats(0.3, 0.8)),
+        "seed": draw(st.integers(0, 2**16)),
+        "faults": faults,
+    }
+    if mode == "hybrid":
+        data["handover_time_s"] = draw(st.floats(0.0, 0.3))
+        data["hybrid_dead_band"] = draw(st.floats(0.0, 0.5))
+        data["switch_min_travel_m"] = draw(st.floats(0.0, 0.02))
+    if draw(st.integers(0, 5)) == 0:
+        data["jam_at_s_m"] = draw(st.floats(0.0, 0.02))
+    return data
+
+
+def _run_and_check(data: dict) -> None:
+    try:
+        scenario = scenario_from_dict(data)
+        result = simulate(scenario)
+    except ConfigError as error:
+        # Validation, not a crash: out of reach, a kink, an unreachable faulty start.
+        assert error.field  # names the field
+        TALLY["rejected at validation"] += 1
+        return
+    violations = check_invariants(result)
+    TALLY["runs"] += 1
+    TALLY["cycles checked"] += len(result.log)
+    TALLY["invariant violations"] += len(violations)
+    assert violations == [], (violations, data)
+    assert result.metrics["cycles"] == len(result.log)
+
+
+_COMMON = {
+    "deadline": None,
+    "suppress_health_check": [HealthCheck.too_slow, HealthCheck.data_too_large],
+    "database": None,
+}
+
+
+@settings(max_examples=25, derandomize=True, **_COMMON)
+@given(scenarios())
+def test_random_closed_loop_runs_keep_every_invariant(data: dict) -> None:
+    _run_and_check(data)
+
+
+@pytest.mark.slow
+@settings(max_examples=1150, **_COMMON)
+@given(scenarios())
+def test_thousand_random_closed_loop_runs_keep_every_invariant(data: dict) -> None:
+    _run_and_check(data)
+
+
+@pytest.mark.slow
+def test_the_thousand_were_runs_not_rejections() -> None:
+    """About 9 % of random scenarios are rejected at validation: 1,150 give >= 1,000 runs."""
+    if TALLY["runs"] == 0:
+        pytest.skip("run with the test above")
+    assert TALLY["runs"] >= 1000
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _report() -> None:
+    """Print the tally of the fuzz runs (``-s`` shows it)."""
+    yield
+    if TALLY:
+        print("\nfuzz tally: " + ", ".join(f"{k} {v}" for k, v in sorted(TALLY.items())))
