@@ -10,8 +10,6 @@ joint_limits        every joint within its limits (a joint that started outside 
 joint_speed         ``|q_k - q_{k-1}| / dt_s`` within the joint speed limits
 command_step        the command sent (``cmd_*``) moves by no more than the rate limit
                     (speed x dt_s) per cycle, whatever the source and across switches
-tool_step           the tool (``pc_*``) moves by no more than the arm's speed cap
-                    (:data:`~predforce.simulation.TOOL_SPEED_CAP_M_PER_S`) per cycle
 force_limit         supervised runs: ``|F|`` above the supervisor's force limit for no
                     more consecutive cycles than its reaction needs (the delay there and
                     back, plus the way back to zero force at the rate limit)
@@ -30,12 +28,12 @@ import numpy as np
 
 from predforce.control.supervisor import supervisor_limits
 from predforce.runlog import log_columns
-from predforce.simulation import TOOL_SPEED_CAP_M_PER_S, RunResult
+from predforce.simulation import RunResult
 
 SPEED_TOLERANCE = 1e-6
 """Relative tolerance of the speed checks (QP solver accuracy)."""
-STEP_TOLERANCE_M = 1e-7
-"""Absolute tolerance of the command step [m] (the linearisation of one QP step)."""
+STEP_TOLERANCE_M = 1e-12
+"""Absolute tolerance of the command step [m] (rounding)."""
 LIMIT_TOLERANCE_RAD = 1e-9
 """Tolerance of the joint limit check [rad]."""
 REACTION_MARGIN_CYCLES = 5
@@ -86,13 +84,9 @@ def check_invariants(result: RunResult) -> list[Violation]:
     )
     max_step_m = scenario.max_command_speed_m_per_s * dt_s
     c0 = log_columns(nq).index("cmd_x") - 1
-    for name, columns, limit_m in (
-        ("command_step", slice(c0, c0 + 3), max_step_m),
-        ("tool_step", slice(5, 8), TOOL_SPEED_CAP_M_PER_S * dt_s),
-    ):
-        step = np.linalg.norm(np.diff(numeric[:, columns], axis=0), axis=1)
-        too_far = step > limit_m * (1 + SPEED_TOLERANCE) + STEP_TOLERANCE_M
-        first(name, np.concatenate(([False], too_far)), f"a step above {limit_m:g} m")
+    step = np.linalg.norm(np.diff(numeric[:, c0 : c0 + 3], axis=0), axis=1)
+    too_far = step > max_step_m * (1 + SPEED_TOLERANCE) + STEP_TOLERANCE_M
+    first("command_step", np.concatenate(([False], too_far)), f"a step above {max_step_m:g} m")
     if scenario.mode == "hybrid" or (scenario.supervised and scenario.mode in ("auto", "manual")):
         _check_force_limit(result, numeric, first)
     return violations

@@ -78,6 +78,8 @@ from predforce.runlog import ASSIST_COLUMNS, HYBRID_COLUMNS, RunLog
 from predforce.scenario import Scenario
 
 REACH_CHECK_SAMPLES = 9
+REACH_CHECK_SPACING_M = 0.02
+"""The reach check solves the IK at >= REACH_CHECK_SAMPLES points, at most this far apart."""
 TORQUE_TOLERANCE_ARM_M = 0.1
 """Torque tolerance of the assist = force tolerance times this lever arm [m]."""
 
@@ -163,16 +165,20 @@ def _setup(scenario: Scenario) -> _Setup:
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, robot.q_home)
     grasp_rotation0 = data.oMf[robot.tool_frame_id].rotation.copy()
+    s = 0.0
     try:
         q = solve_ik(robot, true_path.point(0.0), grasp_rotation0, q_start=robot.q_home)
         q_start, grasp_rotation0 = _faulty_start(scenario, robot, true_path, q, grasp_rotation0)
-        for s in np.linspace(0.0, true_path.length_m, REACH_CHECK_SAMPLES)[1:]:
+        count = max(REACH_CHECK_SAMPLES, math.ceil(true_path.length_m / REACH_CHECK_SPACING_M) + 1)
+        for s in np.linspace(0.0, true_path.length_m, count)[1:]:
             q = solve_ik(
                 robot, true_path.point(s), true_path.rotation(s) @ grasp_rotation0, q_start=q
             )
     except UnreachableError as error:
         raise ConfigError(
-            "path", scenario.path.get("type"), f"out of reach of robot {robot.name!r}: {error}"
+            "path",
+            scenario.path.get("type"),
+            f"out of reach of robot {robot.name!r} at s={s:.3f} m: {error}",
         ) from None
     return _Setup(robot, nominal, true_path, q_start, grasp_rotation0)
 

@@ -14,8 +14,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import predforce.simulation as simulation
 from predforce.control.measurement_guard import MeasurementGuard
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, UnreachableError
 from predforce.invariants import check_invariants
 from predforce.robots.start_configs import conditioning
 from predforce.runlog import log_columns
@@ -250,6 +251,21 @@ def test_fault_options_are_validated(faults: object, field: str) -> None:
     with pytest.raises(ConfigError) as error:
         BASE.with_overrides(faults=faults)
     assert error.value.field == field
+
+
+def test_a_path_out_of_reach_is_rejected_before_the_run_naming_where() -> None:
+    far = {"type": "slide", "start": [0.45, -0.02, 0.35], "direction": [1, 0, 0], "length_m": 1.0}
+    with pytest.raises(ConfigError, match=r"out of reach of robot 'panda' at s=0\.\d+ m"):
+        simulate(BASE.with_overrides(path=far))
+
+
+def test_an_unreachable_faulty_start_is_a_config_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    def unreachable(*args: object) -> None:
+        raise UnreachableError("panda cannot reach it with joint 3 held")
+
+    monkeypatch.setattr(simulation, "outside_limits_start", unreachable)
+    with pytest.raises(ConfigError, match=r"out of reach .* joint 3 held"):
+        simulate(BASE.with_overrides(faults={"start": "outside-limits"}))
 
 
 def test_a_start_joint_the_robot_does_not_have_is_a_config_error() -> None:

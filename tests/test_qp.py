@@ -190,6 +190,28 @@ def test_outside_limits_recovers() -> None:
     assert result.success and result.v[2] < 0
 
 
+@pytest.mark.parametrize("beyond_rad", [0.01, 0.1, 1.0])
+def test_out_of_limits_joint_never_moves_farther_out_and_comes_back_softly(
+    beyond_rad: float,
+) -> None:
+    """The known failure of a plain limit intersection (an infeasible QP) does not happen:
+    the joint may not go farther out, the recovery term brings it back at about v_r where
+    the redundant Panda can keep its tool still, and the tool stays within microns."""
+    robot = ROBOTS["panda"]
+    controller = ArmController(robot)
+    q = robot.q_home.copy()
+    q[0] = robot.q_max[0] + beyond_rad
+    tool = robot.tool_pose(q)
+    problem = controller.build_problem(q, tool.translation, tool.rotation, 1e-3)
+    assert problem.upper[0] == 0.0 and problem.lower[0] == -robot.v_max[0]
+    result = controller.step(q, tool.translation, tool.rotation, 1e-3)
+    assert result.success
+    # v_r = 0.2 rad/s, plus the posture task's pull toward home (q0 = 0) on top.
+    assert -robot.v_max[0] <= result.v[0] < -0.15
+    moved = robot.tool_pose(controller.integrate(q, result.v, 1e-3)).translation
+    assert np.linalg.norm(moved - tool.translation) < 1e-6
+
+
 @pytest.mark.parametrize("name", ["panda", "ur5"])
 def test_ik_converges_and_raises(name: str) -> None:
     robot = ROBOTS[name]
