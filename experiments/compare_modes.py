@@ -40,7 +40,7 @@ def main() -> None:
     parser.add_argument("--robot", default="panda")
     parser.add_argument("--scenario", default="hinge-panel")
     args = parser.parse_args()
-    base = load_scenario(args.scenario).with_overrides(robot=args.robot)
+    base = load_scenario(args.scenario).with_overrides(robot=args.robot, supervised=False)
     rows, runs = [], []
     for mode, tilt_deg in tqdm(CASES, desc="runs", leave=False):
         scenario = base.with_overrides(mode=mode, model_error=ModelError(axis_tilt_deg=tilt_deg))

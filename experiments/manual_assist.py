@@ -36,6 +36,7 @@ def _run(job: tuple[str, float, float, bool, int, float, str]) -> dict:
 
     scenario = load_scenario("hinge-panel").with_overrides(
         mode="manual",
+        supervised=False,  # the operator's own forces, without the safety net
         operator=operator,
         device_rotation_deg=angle,
         delay_s=round_trip / 2.0,

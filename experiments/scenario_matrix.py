@@ -27,7 +27,7 @@ def main() -> None:
     jobs = [(name, robot) for name in names for robot in args.robots]
     rows = []
     for name, robot in tqdm(jobs, desc="runs", leave=False):
-        scenario = load_scenario(name).with_overrides(robot=robot)
+        scenario = load_scenario(name).with_overrides(robot=robot, supervised=False)
         try:
             metrics = run_quiet(scenario).metrics
         except ConfigError as error:

@@ -73,7 +73,7 @@ def grid_spec(scenario: str, fixed: Mapping[str, Any]) -> dict[str, Any]:
     """Every round-trip delay on one scenario, with ``fixed`` overrides."""
     return {
         "base": scenario,
-        "overrides": {"mode": "auto", "duration_s": DURATION_S, **fixed},
+        "overrides": {"mode": "auto", "duration_s": DURATION_S, "supervised": False, **fixed},
         "grid": {"delay_s": [rt / 2.0 for rt in ROUND_TRIP_S]},
     }
 

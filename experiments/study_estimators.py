@@ -54,7 +54,7 @@ def grid_spec() -> dict[str, Any]:
     """Every estimator, radius and noise level; one grid block per radius."""
     return {
         "base": "hinge-panel",
-        "overrides": {"duration_s": 15.0},
+        "overrides": {"duration_s": 15.0, "supervised": False},
         "grid": [
             {
                 "path": [hinge_path(r)],

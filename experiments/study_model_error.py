@@ -55,6 +55,7 @@ def grid_spec(scenario: str) -> dict[str, Any]:
     modes = list(METHODS)
     return {
         "base": scenario,
+        "overrides": {"supervised": False},  # each method's own forces, without the net
         "grid": [
             {"mode": modes, "model_error.axis_tilt_deg": list(TILTS_DEG)},
             {"mode": modes, "model_error.radius_error_ratio": list(RADIUS_RATIOS)},

@@ -42,7 +42,11 @@ def main() -> None:
     names = builtin_scenario_names()
     results: dict[tuple[str, str], dict[str, Any]] = {}
     for name in names:
-        spec = {"base": name, "overrides": {"mode": "auto"}, "grid": {"robot": list(ROBOT_NAMES)}}
+        spec = {
+            "base": name,
+            "overrides": {"mode": "auto", "supervised": False},
+            "grid": {"robot": list(ROBOT_NAMES)},
+        }
         for point, record in run_grid(spec, args.out / "sweeps" / name, args.jobs, args.resume):
             results[(name, point["robot"])] = record
     headers = ["task", *(f"{robot}: done, normal ratio, peak" for robot in ROBOT_NAMES)]
