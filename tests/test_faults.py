@@ -8,6 +8,7 @@ measurements from outside would call it.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -271,3 +272,22 @@ def test_an_unreachable_faulty_start_is_a_config_error(monkeypatch: pytest.Monke
 def test_a_start_joint_the_robot_does_not_have_is_a_config_error() -> None:
     with pytest.raises(ConfigError, match=r"faults\.start_joint"):
         simulate(BASE.with_overrides(faults={"start": "outside-limits", "start_joint": 9}))
+
+
+def test_faults_are_reproducible_bit_for_bit(tmp_path: Path) -> None:
+    """The fault draws are seeded: the same scenario and seed give the same log.csv bytes."""
+    scenario = BASE.with_overrides(
+        duration_s=1.0,
+        measurement_noise_m=0.0005,
+        delay_s=0.01,
+        delay_jitter_s=0.01,
+        packet_loss=0.1,
+        faults={"outlier_rate": 0.05, "nan_rate": 0.02, "freeze_at_s": 0.5, "freeze_for_s": 0.1},
+    )
+    logs = []
+    for name in ("a", "b"):
+        simulate(scenario, out_dir=tmp_path / name)
+        logs.append((tmp_path / name / "log.csv").read_bytes())
+    assert logs[0] == logs[1]
+    simulate(scenario.with_overrides(seed=1), out_dir=tmp_path / "c")
+    assert (tmp_path / "c" / "log.csv").read_bytes() != logs[0]
