@@ -16,7 +16,9 @@ from typing import Any
 
 import yaml
 
+from predforce.control.tangent import make_estimator
 from predforce.errors import ConfigError
+from predforce.robots.model_error import perturb_path_spec
 from predforce.robots.paths import path_from_spec
 from predforce.robots.registry import ROBOT_NAMES
 
@@ -206,6 +208,10 @@ _OPTIONAL_NUMBERS: dict[str, tuple[float, float, bool]] = {
 
 
 def _number(value: Any, name: str, lo: float, hi: float, lo_exclusive: bool) -> float:
+    if isinstance(value, str) and _reads_as_number(value):
+        raise ConfigError(
+            name, value, "must be a number, not text (YAML reads 1e3 as text: write 1.0e+3)"
+        )
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(name, value, "must be a number")
     number = float(value)
@@ -215,6 +221,15 @@ def _number(value: Any, name: str, lo: float, hi: float, lo_exclusive: bool) -> 
         bound = f"> {lo:g}" if lo_exclusive else f">= {lo:g}"
         raise ConfigError(name, value, f"must be {bound} and <= {hi:g}")
     return number
+
+
+def _reads_as_number(text: str) -> bool:
+    """Whether ``text`` is a finite number that YAML 1.1 read as a string (``1e3``, ``1.0e3``:
+    a float needs a dot and a signed exponent, ``1.0e+3``)."""
+    try:
+        return math.isfinite(float(text))
+    except ValueError:
+        return False
 
 
 def _vector3(value: Any, name: str) -> tuple[float, float, float]:
@@ -347,6 +362,12 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         params = data["estimator_params"]
         if not isinstance(params, Mapping):
             raise ConfigError("estimator_params", params, "must be a mapping")
+        if "initial_tangent" in params:
+            raise ConfigError(
+                "estimator_params.initial_tangent",
+                params["initial_tangent"],
+                "set it as the scenario's initial_tangent",
+            )
         kwargs["estimator_params"] = {
             str(k): _number(v, f"estimator_params.{k}", 0.0, 10.0, True) for k, v in params.items()
         }
@@ -403,7 +424,35 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         kwargs["faults"] = faults if isinstance(faults, Faults) else _faults(faults)
     if kwargs.get("dt_s", 0.001) > kwargs.get("duration_s", 20.0):
         raise ConfigError("dt_s", kwargs.get("dt_s"), "must not exceed duration_s")
+    _check_estimator(kwargs)
+    _check_true_path(kwargs)
     return Scenario(**kwargs)
+
+
+def _check_estimator(kwargs: Mapping[str, Any]) -> None:
+    """Build the estimator as the run will (app/simulation.py), so that an unknown or bad
+    ``estimator_params`` entry is a load error, not one at run start."""
+    params = {
+        "noise_m": kwargs.get("measurement_noise_m", 0.0),
+        **kwargs.get("estimator_params", {}),
+    }
+    try:
+        make_estimator(kwargs.get("estimator", "circle"), **params)
+    except ConfigError as error:
+        name = error.field.removeprefix("estimator.")
+        raise ConfigError(f"estimator_params.{name}", error.value, error.reason) from None
+
+
+def _check_true_path(kwargs: Mapping[str, Any]) -> None:
+    """Build the true path (the designed one with the model error), as the run will: a model
+    error can turn an accepted bend into a rejected kink."""
+    error = kwargs.get("model_error")
+    if error is None or error.is_zero:
+        return
+    true_spec = perturb_path_spec(
+        kwargs["path"], error.axis_tilt_deg, error.radius_error_ratio, error.offset_m
+    )
+    path_from_spec(true_spec, field="path (with model_error)")
 
 
 def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
@@ -448,6 +497,15 @@ def _read_mapping(text: str, source: str) -> Mapping[str, Any]:
     return data
 
 
+def _read_file(path: Path, name: str) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as error:
+        raise ConfigError("scenario", name, f"not a UTF-8 text file (byte {error.start})") from None
+    except OSError as error:
+        raise ConfigError("scenario", name, f"cannot read it: {error.strerror or error}") from None
+
+
 def load_scenario(name_or_path: str | Path | None = None) -> Scenario:
     """Load a built-in scenario by name, or a YAML/JSON scenario file by path.
 
@@ -458,7 +516,7 @@ def load_scenario(name_or_path: str | Path | None = None) -> Scenario:
     text_name = str(name_or_path)
     if text_name in builtin_scenario_names():
         source = resources.files("predforce") / "scenarios" / f"{text_name}.yaml"
-        data = dict(_read_mapping(source.read_text(), text_name))
+        data = dict(_read_mapping(source.read_text(encoding="utf-8"), text_name))
         data.setdefault("name", text_name)
         return scenario_from_dict(data)
     path = Path(text_name)
@@ -469,6 +527,6 @@ def load_scenario(name_or_path: str | Path | None = None) -> Scenario:
             "no such file and not a built-in scenario; built-ins: "
             + ", ".join(builtin_scenario_names()),
         )
-    data = dict(_read_mapping(path.read_text(), text_name))
+    data = dict(_read_mapping(_read_file(path, text_name), text_name))
     data.setdefault("name", path.stem)
     return scenario_from_dict(data)

@@ -125,7 +125,13 @@ def load_grid(path: str | Path) -> Sweep:
     if not path.is_file():
         raise ConfigError("grid", str(path), "no such file")
     try:
-        spec = yaml.safe_load(path.read_text())
+        spec = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as error:
+        raise ConfigError(
+            "grid", str(path), f"not a UTF-8 text file (byte {error.start})"
+        ) from None
+    except OSError as error:
+        raise ConfigError("grid", str(path), f"cannot read it: {error.strerror or error}") from None
     except yaml.YAMLError as error:
         raise ConfigError("grid", str(path), f"not valid YAML/JSON: {error}") from None
     return expand_grid(spec, base_dir=path.parent)

@@ -139,3 +139,79 @@ def test_unknown_robot_lists_the_valid_ones() -> None:
     with pytest.raises(ConfigError, match="panda, ur5, ur10, xarm7") as info:
         scenario_from_dict({"path": PATH, "robot": "r2d2"})
     assert info.value.field == "robot"
+
+
+@pytest.mark.parametrize(
+    ("estimator", "params", "field"),
+    [
+        ("circle", {"foo": 1}, "estimator_params.foo"),
+        ("circle", {"max_turn_rad": 5}, "estimator_params.max_turn_rad"),
+        ("circle", {"min_straightness": 2}, "estimator_params.min_straightness"),
+        ("window", {"flip_confirm_samples": 2.5}, "estimator_params.flip_confirm_samples"),
+        ("displacement", {"window_m": 0.05}, "estimator_params.window_m"),
+        ("circle", {"initial_tangent": 1}, "estimator_params.initial_tangent"),
+    ],
+)
+def test_estimator_params_are_checked_at_load(estimator: str, params: dict, field: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        scenario_from_dict({"path": PATH, "estimator": estimator, "estimator_params": params})
+    assert info.value.field == field
+    good = {"max_turn_rad": 1.0, "flip_confirm_samples": 2, "window_m": 0.05}
+    assert scenario_from_dict({"path": PATH, "estimator_params": good}).estimator_params == good
+
+
+def test_a_model_error_that_makes_a_kink_is_rejected_at_load() -> None:
+    # two 45 deg corners 12 mm apart pass (45 deg within 10 mm); a radius error of -0.5
+    # brings them 6 mm apart: a 90 deg kink on the true path
+    corner = [0.5 + 0.012 * 0.5**0.5, 0.012 * 0.5**0.5, 0.3]
+    bend = {
+        "type": "polyline",
+        "points": [[0.4, 0, 0.3], [0.5, 0, 0.3], corner, [corner[0], corner[1] + 0.1, 0.3]],
+    }
+    assert scenario_from_dict({"path": bend, "model_error": {"radius_error_ratio": 0.5}})
+    with pytest.raises(ConfigError, match=r"turns 90\.0 deg") as info:
+        scenario_from_dict({"path": bend, "model_error": {"radius_error_ratio": -0.5}})
+    assert info.value.field == "path (with model_error).points[1]"
+
+
+def test_a_number_yaml_reads_as_text_gets_a_hint(tmp_path: Path) -> None:
+    path_line = "path: {type: slide, start: [0.4, 0, 0.3], direction: [0, 1, 0], length_m: 0.2}\n"
+    bad = tmp_path / "bad.yaml"
+    for line, field in [
+        ("target_force_n: 1e1", "target_force_n"),
+        ("target_force_n: 1.0e1", "target_force_n"),
+        ("estimator_params: {window_m: 5e-2}", "estimator_params.window_m"),
+        ("initial_tangent: [0, 1e0, 0]", "initial_tangent[1]"),
+    ]:
+        bad.write_text(path_line + line + "\n")
+        with pytest.raises(ConfigError, match=r"not text .*write 1\.0e\+3") as info:
+            load_scenario(bad)
+        assert info.value.field == field
+    good = tmp_path / "good.yaml"
+    good.write_text(path_line + "target_force_n: 1.0e+1\n")
+    assert load_scenario(good).target_force_n == 10.0
+    with pytest.raises(ConfigError, match=r"must be a number$"):
+        scenario_from_dict({"path": PATH, "target_force_n": "ten"})
+
+
+def test_non_text_and_unreadable_files_are_config_errors(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    binary = tmp_path / "s.yaml"
+    binary.write_bytes(b"path: \xff\xfe\x00")
+    with pytest.raises(ConfigError, match=r"not a UTF-8 text file \(byte 6\)") as info:
+        load_scenario(binary)
+    assert (info.value.field, info.value.value) == ("scenario", str(binary))
+    binary.write_text(json.dumps({"path": PATH}), encoding="utf-8")
+    assert load_scenario(binary).path == PATH
+    read_text = Path.read_text
+
+    def denied(self: Path, *args: object, **kwargs: object) -> str:
+        if self == binary:
+            raise PermissionError(13, "Permission denied", str(self))
+        return read_text(self, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Path, "read_text", denied)
+    with pytest.raises(ConfigError, match="cannot read it: Permission denied") as info:
+        load_scenario(binary)
+    assert info.value.field == "scenario"

@@ -138,6 +138,16 @@ def test_bad_grids_are_config_errors(spec: Any, field: str, words: str) -> None:
     assert words in str(caught.value)
 
 
+def test_non_text_grid_file_is_a_config_error(tmp_path: Path) -> None:
+    grid = tmp_path / "grid.yaml"
+    grid.write_bytes(b"seeds: \xff\xfe\x00")
+    with pytest.raises(ConfigError, match=r"not a UTF-8 text file \(byte 7\)") as caught:
+        load_grid(grid)
+    assert caught.value.field == "grid"
+    grid.write_text("base: hinge-panel\nseeds: 2\n", encoding="utf-8")
+    assert len(load_grid(grid).runs) == 2
+
+
 def test_cli_reports_bad_grid(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     grid = tmp_path / "grid.yaml"
     grid.write_text(yaml.safe_dump(_grid(robbot=["ur5"])))
