@@ -170,7 +170,9 @@ def _setup(scenario: Scenario) -> _Setup:
         q = solve_ik(robot, true_path.point(0.0), grasp_rotation0, q_start=robot.q_home)
         q_start, grasp_rotation0 = _faulty_start(scenario, robot, true_path, q, grasp_rotation0)
         count = max(REACH_CHECK_SAMPLES, math.ceil(true_path.length_m / REACH_CHECK_SPACING_M) + 1)
-        for s in np.linspace(0.0, true_path.length_m, count)[1:]:
+        # From s = 0 when a faulty start changed the grasp orientation (an IK that turns on the
+        # spot first), else from the first step.
+        for s in np.linspace(0.0, true_path.length_m, count)[scenario.faults.start == "ik" :]:
             q = solve_ik(
                 robot, true_path.point(s), true_path.rotation(s) @ grasp_rotation0, q_start=q
             )

@@ -6,7 +6,7 @@ within the rate limit, force above the supervisor's limit no longer than its rea
 one row per cycle). A scenario the validation rejects (a random path out of reach, a
 spline with a kink) must be rejected with a ConfigError, and is counted, not run.
 
-``pytest -m slow tests/test_fuzz.py -s`` runs 1,150 scenarios (at least 1,000 of them in
+``pytest -m slow tests/test_fuzz.py -s`` runs 1,300 scenarios (at least 1,000 of them in
 closed loop, the rest rejected at validation) and prints the tally; the default run checks
 a fixed sample of 25.
 """
@@ -167,7 +167,7 @@ def test_random_closed_loop_runs_keep_every_invariant(data: dict) -> None:
 
 
 @pytest.mark.slow
-@settings(max_examples=1150, **_COMMON)
+@settings(max_examples=1300, **_COMMON)
 @given(scenarios())
 def test_thousand_random_closed_loop_runs_keep_every_invariant(data: dict) -> None:
     _run_and_check(data)
@@ -175,7 +175,7 @@ def test_thousand_random_closed_loop_runs_keep_every_invariant(data: dict) -> No
 
 @pytest.mark.slow
 def test_the_thousand_were_runs_not_rejections() -> None:
-    """About 9 % of random scenarios are rejected at validation: 1,150 give >= 1,000 runs."""
+    """About 14 % of random scenarios are rejected at validation: 1,300 give >= 1,000 runs."""
     if TALLY["runs"] == 0:
         pytest.skip("run with the test above")
     assert TALLY["runs"] >= 1000
