@@ -205,8 +205,8 @@ class SafetySupervisor:
     def _conditions(self, inp: SupervisorInput) -> dict[str, str]:
         lim = self.limits
         found: dict[str, str] = {}
-        force = float(np.linalg.norm(inp.force_n))
-        torque = float(np.linalg.norm(inp.torque_n_m))
+        force = math.sqrt(inp.force_n @ inp.force_n)
+        torque = math.sqrt(inp.torque_n_m @ inp.torque_n_m)
         if force > lim.force_limit_n:
             found["force_limit"] = f"|F| = {force:.1f} N > {lim.force_limit_n:g} N"
         if torque > lim.torque_limit_n_m:
@@ -216,11 +216,14 @@ class SafetySupervisor:
         # exempt until it is clear of the margin.
         if self._recovering is None:
             self._recovering = margin <= 0.0
-        self._recovering &= margin < lim.joint_margin_rad
-        close = np.flatnonzero((margin < lim.joint_margin_rad) & ~self._recovering)
-        if close.size:
-            joint = int(close[np.argmin(margin[close])])
-            found["joint_margin"] = f"joint {joint} {margin[joint]:.3f} rad from its limit"
+        if margin.min() < lim.joint_margin_rad:  # the rare case: find the joint
+            self._recovering &= margin < lim.joint_margin_rad
+            close = np.flatnonzero((margin < lim.joint_margin_rad) & ~self._recovering)
+            if close.size:
+                joint = int(close[np.argmin(margin[close])])
+                found["joint_margin"] = f"joint {joint} {margin[joint]:.3f} rad from its limit"
+        elif self._recovering.any():
+            self._recovering[:] = False
         if not inp.qp_ok:
             found["qp_failure"] = "joint-velocity QP failed"
         if inp.automated and not inp.tangent_valid:
