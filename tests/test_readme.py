@@ -31,3 +31,15 @@ def test_ci_runs_the_readme_test_command() -> None:
     test_command = install_test.strip()
     assert "pytest" in test_command
     assert test_command in (REPO / ".ci" / "run").read_text()
+
+
+def test_every_test_the_reliability_table_names_exists() -> None:
+    section = README.split("## Reliability", 1)[1].split("\n## ", 1)[0]
+    named = set(re.findall(r"`(test_\w+)`", section))
+    assert len(named) >= 20
+    defined = {
+        name
+        for path in (REPO / "tests").glob("test_*.py")
+        for name in re.findall(r"^def (test_\w+)", path.read_text(), flags=re.MULTILINE)
+    }
+    assert named <= defined, sorted(named - defined)
