@@ -138,6 +138,8 @@ class SwitchInput(NamedTuple):
         latched: a latch holds the point (latch sensor).
         at_end: the end stop is reached (end-stop sensor).
         buttons: the operator's buttons.
+        measurement_fresh: a new Pt arrived recently; without one a standing point is no
+            evidence of a stall (a frozen stream is not the end stop).
     """
 
     t_s: float
@@ -149,6 +151,7 @@ class SwitchInput(NamedTuple):
     latched: bool
     at_end: bool
     buttons: Buttons
+    measurement_fresh: bool = True
 
 
 class Transition(NamedTuple):
@@ -297,7 +300,7 @@ class CommandSwitch:
             abs(inp.force_along_n - self.target_force_n)
             <= p.force_tolerance_ratio * self.target_force_n
         )
-        if speed < p.stall_speed_m_per_s and at_target:
+        if speed < p.stall_speed_m_per_s and at_target and inp.measurement_fresh:
             if self._stall_since_s is None:
                 self._stall_since_s = t_s
             if t_s - self._stall_since_s >= p.stall_time_s:

@@ -291,3 +291,18 @@ def test_faults_are_reproducible_bit_for_bit(tmp_path: Path) -> None:
     assert logs[0] == logs[1]
     simulate(scenario.with_overrides(seed=1), out_dir=tmp_path / "c")
     assert (tmp_path / "c" / "log.csv").read_bytes() != logs[0]
+
+
+def test_hybrid_does_not_take_a_frozen_stream_for_the_end_stop() -> None:
+    """A standing point without fresh samples is no stall: the switch keeps carrying."""
+    result = simulate(
+        load_scenario("hinge-panel").with_overrides(
+            mode="hybrid", faults={"freeze_at_s": 2.0, "freeze_for_s": 1.0}
+        )
+    )
+    assert check_invariants(result) == []
+    ends = [t for t in result.metrics["switch_transitions"] if t["state"] == "end"]
+    assert [t["cause"] for t in ends] == ["end stop"]
+    assert result.metrics["completed"]
+    causes = [e["cause"] for e in result.metrics["supervisor_events"]]
+    assert causes == ["stale_measurement"]
