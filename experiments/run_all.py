@@ -28,6 +28,7 @@ STUDIES = (
     "study_robots",
     "compare_modes",
     "scenario_matrix",
+    "study_faults",
 )
 #: results file -> README figure
 README_FIGURES = {
@@ -40,6 +41,7 @@ README_FIGURES = {
     "default_run/plot.png": "default_run.png",
     "manual_assist/manual_assist.png": "manual_assist.png",
     "manual_assist/manual_assist.csv": "manual_assist.csv",
+    "study_faults/faults.png": "faults.png",
 }
 JOBS_SCRIPTS = ("study_model_error", "study_estimators", "study_delay", "study_robots")
 

@@ -26,6 +26,7 @@ import matplotlib.pyplot as plt
 from _common import study_arguments, write_table
 
 from predforce.errors import ConfigError
+from predforce.robots.start_configs import conditioning
 from predforce.scenario import load_scenario
 from predforce.simulation import RunResult, simulate
 
@@ -98,6 +99,13 @@ def reaction(result: RunResult | str) -> str:
     parts += [f"supervisor {cause}" for cause in dict.fromkeys(causes)]
     if m["packets_lost"]:
         parts.append(f"{m['packets_lost']} packets lost")
+    robot, numeric = result.robot, result.log.numeric
+    q = numeric[:, 14 : 14 + robot.nq]
+    outside = np.any((q < robot.q_min) | (q > robot.q_max), axis=1)
+    if outside[0]:
+        parts.append(f"joint back inside its limits after {np.argmin(outside) * 1e-3:.2f} s")
+    if result.scenario.faults.start == "singular":
+        parts.append(f"start conditioning {conditioning(robot, q[0]):.0e}")
     return "; ".join(parts) or "none needed"
 
 
