@@ -209,13 +209,13 @@ class ArmController:
         # Both bounds at once: rows (lower, upper) = clip(g (q_lim - q) / dt, floor, ceiling).
         bounds = self._q_limits - q
         bounds *= self.configuration_limit.gain * inv_dt
-        np.maximum(bounds, self._bounds_floor, out=bounds)
-        np.minimum(bounds, self._bounds_ceiling, out=bounds)
-        below, above = q < self._q_limits[0], q > self._q_limits[1]
-        if below.any() or above.any():
+        if bounds[0].max() > 0.0 or bounds[1].min() < 0.0:  # a joint outside its limits
+            below, above = bounds[0] > 0.0, bounds[1] < 0.0
             outside = below | above
             H[outside, outside] += self._recovery_weight
             c -= self._recovery_weight * self._recovery_speed * (below.astype(float) - above)
+        np.maximum(bounds, self._bounds_floor, out=bounds)
+        np.minimum(bounds, self._bounds_ceiling, out=bounds)
         return QPProblem(H, c, bounds[0], bounds[1])
 
     def step(
