@@ -101,6 +101,11 @@ def _parser() -> argparse.ArgumentParser:
     replay.add_argument("run_dir", type=Path, help="a folder written by predforce run")
     replay.add_argument("--html", type=Path, required=True, help="the HTML file to write")
 
+    check = commands.add_parser(
+        "check", help="check a run folder's log against every invariant (exit 1 on a violation)"
+    )
+    check.add_argument("run_dir", type=Path, help="a folder written by predforce run")
+
     commands.add_parser("scenarios", help="list the built-in scenarios")
 
     sweep = commands.add_parser(
@@ -301,6 +306,17 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_check(args: argparse.Namespace) -> int:
+    from predforce.invariants import check_run_dir
+
+    cycles, violations = check_run_dir(args.run_dir)
+    for violation in violations:
+        print(f"{violation.invariant}: first at cycle {violation.cycle}: {violation.detail}")
+    verdict = f"{len(violations)} invariant(s) broken" if violations else "every invariant holds"
+    print(f"{args.run_dir}: {cycles} cycles checked, {verdict}")
+    return 1 if violations else 0
+
+
 def format_summary(metrics: dict) -> str:
     """A short two-column table of the headline metrics."""
     keys = (
@@ -330,6 +346,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_scenarios()
         if args.command == "replay":
             return _cmd_replay(args)
+        if args.command == "check":
+            return _cmd_check(args)
         if args.command == "sweep":
             return _cmd_sweep(args)
         return _cmd_run(args)

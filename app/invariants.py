@@ -15,19 +15,26 @@ force_limit         supervised runs: ``|F|`` above the supervisor's force limit 
                     back, plus the way back to zero force at the rate limit)
 =================== ===================================================================
 
-:func:`check_invariants` returns the violations found (an empty list when all hold).
+:func:`check_invariants` checks a :class:`~predforce.simulation.RunResult` in memory,
+:func:`check_run_dir` a run folder on disk (``scenario.json`` and ``log.csv``, as
+``predforce check DIR`` does); both return the violations found (empty when all hold).
 """
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
 from predforce.control.supervisor import supervisor_limits
-from predforce.runlog import log_columns
+from predforce.errors import ConfigError
+from predforce.robots.registry import Robot, load_robot
+from predforce.runlog import log_columns, read_log_csv
+from predforce.scenario import Scenario, scenario_from_dict
 from predforce.simulation import RunResult
 
 SPEED_TOLERANCE = 1e-6
@@ -38,6 +45,8 @@ LIMIT_TOLERANCE_RAD = 1e-9
 """Tolerance of the joint limit check [rad]."""
 REACTION_MARGIN_CYCLES = 5
 """Cycles allowed on top of the computed reaction time of the force limit."""
+FILE_TOLERANCE = 1e-9
+"""Relative rounding of a number read back from log.csv (10 significant digits)."""
 
 
 class Violation(NamedTuple):
@@ -50,8 +59,39 @@ class Violation(NamedTuple):
 
 def check_invariants(result: RunResult) -> list[Violation]:
     """Every invariant of the module doc, checked on the whole log of ``result``."""
-    scenario, robot, log = result.scenario, result.robot, result.log
-    numeric = log.numeric
+    return check_log(result.scenario, result.robot, result.log.numeric)
+
+
+def check_run_dir(run_dir: Path) -> tuple[int, list[Violation]]:
+    """(cycles checked, violations) of a run folder written by ``predforce run --out``.
+
+    Raises:
+        ConfigError: the folder has no readable ``scenario.json`` or ``log.csv``.
+    """
+    try:
+        data = json.loads((run_dir / "scenario.json").read_text())
+    except (OSError, ValueError) as error:
+        raise ConfigError("run_dir", str(run_dir), f"no readable scenario.json: {error}") from None
+    scenario = scenario_from_dict(data)
+    robot = load_robot(scenario.robot)
+    try:
+        columns, by_name, _ = read_log_csv(run_dir / "log.csv")
+    except (OSError, ValueError, StopIteration) as error:
+        raise ConfigError("run_dir", str(run_dir), f"no readable log.csv: {error}") from None
+    expected = log_columns(robot.nq)
+    if tuple(columns) != expected:
+        raise ConfigError("run_dir", str(run_dir), "log.csv columns are not this version's")
+    numeric = np.column_stack([by_name[name] for name in expected if name != "mode"])
+    return len(numeric), check_log(scenario, robot, numeric, rounding=FILE_TOLERANCE)
+
+
+def check_log(
+    scenario: Scenario, robot: Robot, numeric: np.ndarray, rounding: float = 0.0
+) -> list[Violation]:
+    """The invariants on the numeric log columns (every column but ``mode``, in order).
+
+    ``rounding`` is the relative error of numbers read back from a file (0 in memory).
+    """
     violations: list[Violation] = []
     if len(numeric) == 0:
         return violations
@@ -65,37 +105,41 @@ def check_invariants(result: RunResult) -> list[Violation]:
     dt_s = scenario.dt_s
     first("finite", ~np.isfinite(numeric).all(axis=1), "a NaN or inf in the row")
     cycles = np.arange(len(numeric))
-    first("cycle_clock", numeric[:, 0] != cycles * dt_s, "t is not k dt_s")
+    clock_error = np.abs(numeric[:, 0] - cycles * dt_s)
+    first("cycle_clock", clock_error > rounding * cycles * dt_s, "t is not k dt_s")
     q = numeric[:, 14 : 14 + nq]
     excess = np.maximum(robot.q_min - q, q - robot.q_max)
     started_out = excess[0] > 0
     grows = np.zeros(len(q), dtype=bool)
-    grows[1:] = np.any((np.diff(excess, axis=0) > LIMIT_TOLERANCE_RAD) & (excess[1:] > 0), axis=1)
+    limit_tolerance = LIMIT_TOLERANCE_RAD + rounding * np.abs(q).max()
+    grows[1:] = np.any((np.diff(excess, axis=0) > limit_tolerance) & (excess[1:] > 0), axis=1)
     first(
         "joint_limits",
-        np.any((excess > LIMIT_TOLERANCE_RAD) & ~started_out, axis=1) | grows,
+        np.any((excess > limit_tolerance) & ~started_out, axis=1) | grows,
         "a joint past its limit",
     )
     speed = np.abs(np.diff(q, axis=0)) / dt_s
+    speed_limit = robot.v_max * (1 + SPEED_TOLERANCE) + 2 * limit_tolerance / dt_s
     first(
         "joint_speed",
-        np.concatenate(([False], np.any(speed > robot.v_max * (1 + SPEED_TOLERANCE), axis=1))),
+        np.concatenate(([False], np.any(speed > speed_limit, axis=1))),
         "a joint faster than its speed limit",
     )
     max_step_m = scenario.max_command_speed_m_per_s * dt_s
     c0 = log_columns(nq).index("cmd_x") - 1
-    step = np.linalg.norm(np.diff(numeric[:, c0 : c0 + 3], axis=0), axis=1)
-    too_far = step > max_step_m * (1 + SPEED_TOLERANCE) + STEP_TOLERANCE_M
+    command = numeric[:, c0 : c0 + 3]
+    step = np.linalg.norm(np.diff(command, axis=0), axis=1)
+    step_tolerance = STEP_TOLERANCE_M + 4 * rounding * np.abs(command).max()
+    too_far = step > max_step_m * (1 + SPEED_TOLERANCE) + step_tolerance
     first("command_step", np.concatenate(([False], too_far)), f"a step above {max_step_m:g} m")
     if scenario.mode == "hybrid" or (scenario.supervised and scenario.mode in ("auto", "manual")):
-        _check_force_limit(result, numeric, first)
+        _check_force_limit(scenario, numeric, first)
     return violations
 
 
 def _check_force_limit(
-    result: RunResult, numeric: np.ndarray, first: Callable[[str, np.ndarray, str], None]
+    scenario: Scenario, numeric: np.ndarray, first: Callable[[str, np.ndarray, str], None]
 ) -> None:
-    scenario = result.scenario
     limit_n = supervisor_limits(
         scenario.supervisor_profile, force_limit_n=scenario.force_limit_n
     ).force_limit_n

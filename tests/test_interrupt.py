@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 from predforce.control.devices.base import DeviceInput, zero_input
+from predforce.invariants import check_run_dir
 from predforce.metrics import METRIC_KEYS
 from predforce.run_record import RunRecord
 from predforce.runlog import RunLog, log_columns, read_log_csv
@@ -150,6 +151,8 @@ def test_sigkill_leaves_whole_rows_and_the_last_checkpoint(tmp_path: Path) -> No
     # and scenario.json, written at the start, says what ran
     assert scenario.duration_s == 60.0
     assert scenario.stop_on_completion is False
+    # what is left keeps every invariant, up to the last whole row
+    assert check_run_dir(out) == (len(body), [])
 
 
 @pytest.mark.parametrize(
