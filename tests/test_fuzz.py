@@ -175,7 +175,7 @@ def test_thousand_random_closed_loop_runs_keep_every_invariant(data: dict) -> No
 
 @pytest.mark.slow
 def test_the_thousand_were_runs_not_rejections() -> None:
-    """About 14 % of random scenarios are rejected at validation: 1,300 give >= 1,000 runs."""
+    """About 12 % of random scenarios are rejected at validation: 1,300 give >= 1,000 runs."""
     if TALLY["runs"] == 0:
         pytest.skip("run with the test above")
     assert TALLY["runs"] >= 1000

@@ -42,7 +42,7 @@ def _broken(numeric: np.ndarray, how: str, robot: Robot) -> np.ndarray:
         bad[k, _column("fy")] = math.nan
     elif how == "cycle_clock":
         bad = np.delete(bad, k, axis=0)  # a lost row
-    elif how == "joint_limits":  # drift the joint nearest a limit past it, at 0.9 of its speed limit
+    elif how == "joint_limits":  # the joint nearest a limit drifts past it at 0.9 v_max
         q = bad[:, _column("q0") : _column("q0") + robot.nq]
         margin = np.minimum(q[k] - robot.q_min, robot.q_max - q[k])
         j = int(np.argmin(margin))
