@@ -11,8 +11,9 @@ joint_speed         ``|q_k - q_{k-1}| / dt_s`` within the joint speed limits
 command_step        the command sent (``cmd_*``) moves by no more than the rate limit
                     (speed x dt_s) per cycle, whatever the source and across switches
 force_limit         supervised runs: ``|F|`` above the supervisor's force limit for no
-                    more consecutive cycles than its reaction needs (the delay there and
-                    back, plus the way back to zero force at the rate limit)
+                    more consecutive cycles than its reaction needs: the way back to zero
+                    force at the rate limit (in auto and manual the supervisor acts on
+                    board; in hybrid on the ground, plus the delay there and back)
 =================== ===================================================================
 
 :func:`check_invariants` checks a :class:`~predforce.simulation.RunResult` in memory,
@@ -150,8 +151,11 @@ def _check_force_limit(
     # Lengths of the runs of consecutive cycles above the limit, and their peak forces.
     edges = np.diff(np.concatenate(([0], above.astype(np.int8), [0])))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    delay_cycles = 2 * math.ceil(scenario.delay_s / scenario.dt_s) + math.ceil(
-        2 * scenario.delay_jitter_s / scenario.dt_s
+    delay_cycles = (
+        2 * math.ceil(scenario.delay_s / scenario.dt_s)
+        + math.ceil(2 * scenario.delay_jitter_s / scenario.dt_s)
+        if scenario.mode == "hybrid"
+        else 0
     )
     max_step_m = scenario.max_command_speed_m_per_s * scenario.dt_s
     too_long = np.zeros(len(force), dtype=bool)

@@ -47,8 +47,9 @@ in a handover (1 when none), ``sup_action`` the supervisor's action (0 none, 1 r
 
 
 COMMAND_COLUMNS = ("cmd_x", "cmd_y", "cmd_z", "meas_reject", "stale_hold")
-"""After the hybrid columns: ``cmd_*`` the command sent this cycle [m] (the rate-limited
-command; ``pc_*`` is where the arm's tool is), ``meas_reject`` why the measurement guard
+"""After the hybrid columns: ``cmd_*`` the arm's command this cycle [m] (the command
+received over the uplink after the on-board rate limit and, in auto and manual, the
+on-board supervisor; ``pc_*`` is where the arm's tool is), ``meas_reject`` why the measurement guard
 rejected this cycle's sample (0 accepted, else
 ``predforce.control.measurement_guard.FAULT_REASONS.index(reason) + 1``, or
 ``len(FAULT_REASONS) + 1`` for a duplicate) and ``stale_hold`` 1 when the command is held

@@ -457,6 +457,7 @@ def simulate(
         else None
     )
     force, torque, qp_ok = np.zeros(3), np.zeros(3), True
+    p_arm, rotation_arm = p_sent.copy(), rotation_sent.copy()  # the arm's command
     loop_start = time.perf_counter()
     pace = source is not None and source.live
     try:
@@ -532,16 +533,7 @@ def simulate(
             else:
                 measured = onboard_measured if onboard else telemetry[:3]
                 target = generator.target(Measurement(*measured))
-            if supervisor is not None:
-                measured = onboard_measured if onboard else telemetry
-                stop = source is not None and reading.buttons.stop
-                check = SupervisorInput(t_s, force, torque, q, qp_ok, t_s, False, True, stop)
-                target, row[h0 + 3] = _supervise(
-                    supervisor, check, target, (p_sent, rotation_sent), measured[1:3], events
-                )
-                row[h0 + 2] = supervisor.action
             p_sent = step_toward(p_sent, target.p_target, max_step_m)
-            row[c0 : c0 + 3] = p_sent
             row[c0 + 4] = stale and source is None
             rotation_sent = turn_toward(rotation_sent, target.rotation_target, max_turn_rad)
             sent = SentCommand(t_s, p_sent, rotation_sent)
@@ -551,7 +543,23 @@ def simulate(
             else:
                 uplink.send(t_s, sent)
                 received = uplink.receive(t_s)
-            result = controller.step(q, received.p_cmd, received.rotation_cmd, dt_s)
+            # On board: the arm's own rate limit (a lossy uplink delivers jumps) and, in auto
+            # and manual, the supervisor next to the arm, acting without the uplink's delay.
+            p_arm_next = step_toward(p_arm, received.p_cmd, max_step_m)
+            rotation_arm_next = turn_toward(rotation_arm, received.rotation_cmd, max_turn_rad)
+            if supervisor is not None:
+                stop = source is not None and reading.buttons.stop
+                check = SupervisorInput(t_s, force, torque, q, qp_ok, t_s, False, True, stop)
+                action, row[h0 + 3] = _supervise(supervisor, check, events)
+                row[h0 + 2] = action
+                if action == Action.RELAX:  # toward zero force and torque, rate-limited
+                    p_arm_next = step_toward(p_arm, onboard_measured[1], max_step_m)
+                    rotation_arm_next = turn_toward(rotation_arm, onboard_measured[2], max_turn_rad)
+                elif action != Action.NONE:
+                    p_arm_next, rotation_arm_next = p_arm, rotation_arm
+            p_arm, rotation_arm = p_arm_next, rotation_arm_next
+            row[c0 : c0 + 3] = p_arm
+            result = controller.step(q, p_arm, rotation_arm, dt_s)
             qp_ok = result.success
             if not qp_ok:
                 qp_failures += 1
@@ -664,26 +672,16 @@ def _supervisor_limits(scenario: Scenario) -> SupervisorLimits:
 
 
 def _supervise(
-    supervisor: SafetySupervisor,
-    check: SupervisorInput,
-    target: CommandTarget,
-    sent: tuple[np.ndarray, np.ndarray],
-    measured: tuple[np.ndarray, np.ndarray],
-    events: list[str],
-) -> tuple[CommandTarget, int]:
-    """The target after the supervisor's arm-side checks (auto and manual modes).
+    supervisor: SafetySupervisor, check: SupervisorInput, events: list[str]
+) -> tuple[Action, int]:
+    """The on-board supervisor's action this cycle and the ``sup_event`` log code.
 
-    RELAX aims at the measured Pt and grasp orientation (zero force and torque), HOLD and
-    STOP keep the last sent command. Returns (target, ``sup_event`` log code).
+    RELAX aims the arm's command at the measured Pt and grasp orientation (zero force and
+    torque), HOLD and STOP keep it where it is (auto and manual modes).
     """
     action, new = supervisor.check(check)
     events.extend(str(event) for event in new)
-    code = CAUSES.index(new[0].cause) + 1 if new else 0
-    if action == Action.RELAX:
-        return CommandTarget(measured[0], measured[1], target.tangent, target.tangent_valid), code
-    if action != Action.NONE:
-        return CommandTarget(sent[0], sent[1], target.tangent, target.tangent_valid), code
-    return target, code
+    return action, CAUSES.index(new[0].cause) + 1 if new else 0
 
 
 def _measurement_guards(scenario: Scenario) -> tuple[MeasurementGuard, MeasurementGuard]:

@@ -306,3 +306,18 @@ def test_hybrid_does_not_take_a_frozen_stream_for_the_end_stop() -> None:
     assert result.metrics["completed"]
     causes = [e["cause"] for e in result.metrics["supervisor_events"]]
     assert causes == ["stale_measurement"]
+
+
+def test_the_supervisor_acts_on_board_so_a_delayed_operator_cannot_overload() -> None:
+    """1 s round trip, unassisted operator: the force it builds up (the delay hides the
+    truss's reaction) is cut at the limit next to the arm, not 0.5 s later when a relax
+    from the ground would arrive."""
+    scenario = BASE.with_overrides(
+        mode="manual", operator="unassisted", delay_s=0.5, duration_s=8.0
+    )
+    supervised = simulate(scenario)
+    assert check_invariants(supervised) == []
+    assert supervised.metrics["peak_force_n"] <= 21.0
+    assert supervised.metrics["supervisor_events"][0]["cause"] == "force_limit"
+    unsupervised = simulate(scenario.with_overrides(supervised=False))
+    assert unsupervised.metrics["peak_force_n"] > 30.0
