@@ -41,7 +41,7 @@ CASES: dict[str, dict[str, Any]] = {
         "measurement_noise_m": 0.0005,
         "faults": {"outlier_rate": 0.05},
     },
-    "delay 20 ms, jitter 20 ms, loss 20 %": {
+    "round trip 20 ms, jitter 20 ms, loss 20 %": {
         "delay_s": 0.01,
         "delay_jitter_s": 0.02,
         "packet_loss": 0.2,
