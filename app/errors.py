@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
+
+import numpy as np
 
 
 class PredforceError(Exception):
@@ -33,6 +36,17 @@ def _short_repr(value: Any, limit: int = 80) -> str:
     """``repr(value)`` on one line (numpy prints matrices on several), cut to ``limit``."""
     text = " ".join(repr(value).split())
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def check_number(name: str, value: Any, *, positive: bool = False) -> float:
+    """``value`` as a float: a real number (not a bool or a string), finite, and >= 0
+    (> 0 with ``positive``); else ConfigError naming ``name`` and the value."""
+    if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)):
+        raise ConfigError(name, value, "must be a number")
+    number = float(value)
+    if not (math.isfinite(number) and (number > 0.0 if positive else number >= 0.0)):
+        raise ConfigError(name, value, "must be finite and " + ("> 0" if positive else ">= 0"))
+    return number
 
 
 def check_non_negative_fields(obj: Any, prefix: str, *, strictly_positive: bool = False) -> None:

@@ -32,20 +32,12 @@ from collections import Counter
 
 import numpy as np
 
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_number
 
 FAULT_REASONS = ("shape", "non_finite", "time_backwards", "jump", "frozen", "out_of_range")
 """Rejections that are faults of the stream (``duplicate`` is only a sample not new)."""
 MAX_RANGE_M = 1e6
 """Farthest plausible point from the world origin [m] (the path coordinates' bound)."""
-
-
-def _positive(name: str, value: float, *, allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(name, value, "must be a number")
-    if not math.isfinite(value) or value < 0.0 or (value == 0.0 and not allow_zero):
-        raise ConfigError(name, value, "must be finite and " + (">= 0" if allow_zero else "> 0"))
-    return float(value)
 
 
 class MeasurementGuard:
@@ -72,9 +64,11 @@ class MeasurementGuard:
         frozen_after: int = 0,
         start_s: float = 0.0,
     ) -> None:
-        self.max_point_speed_m_per_s = _positive("max_point_speed_m_per_s", max_point_speed_m_per_s)
-        self.gate_m = _positive("gate_m", gate_m)
-        self.stale_timeout_s = _positive("stale_timeout_s", stale_timeout_s)
+        self.max_point_speed_m_per_s = check_number(
+            "max_point_speed_m_per_s", max_point_speed_m_per_s, positive=True
+        )
+        self.gate_m = check_number("gate_m", gate_m, positive=True)
+        self.stale_timeout_s = check_number("stale_timeout_s", stale_timeout_s, positive=True)
         if isinstance(frozen_after, bool) or not isinstance(frozen_after, int) or frozen_after < 0:
             raise ConfigError("frozen_after", frozen_after, "must be an integer >= 0")
         self.frozen_after = frozen_after
@@ -83,7 +77,7 @@ class MeasurementGuard:
         self.accepted = 0
         self._last_t_s = -math.inf
         self._last_point: np.ndarray | None = None
-        self._last_accept_clock_s = _positive("start_s", start_s, allow_zero=True)
+        self._last_accept_clock_s = check_number("start_s", start_s)
         self._raw_previous: np.ndarray | None = None
         self._identical = 0
 

@@ -14,15 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from predforce.control.rule import check_rotation
-from predforce.errors import ConfigError
-
-
-def _positive(name: str, value: object) -> float:
-    real = isinstance(value, (int, float, np.integer, np.floating))
-    number = float(value) if real and not isinstance(value, (bool, np.bool_)) else math.nan
-    if not (math.isfinite(number) and number > 0.0):
-        raise ConfigError(name, value, "must be finite and > 0")
-    return number
+from predforce.errors import ConfigError, check_number
 
 
 class OrientationFollower:
@@ -38,8 +30,8 @@ class OrientationFollower:
     """
 
     def __init__(self, window_s: float = 0.05, dt_s: float = 0.001, stride: int = 10) -> None:
-        window_s = _positive("window_s", window_s)
-        dt_s = _positive("dt_s", dt_s)
+        window_s = check_number("window_s", window_s, positive=True)
+        dt_s = check_number("dt_s", dt_s, positive=True)
         if isinstance(stride, (bool, np.bool_)) or not isinstance(stride, (int, np.integer)):
             raise ConfigError("stride", stride, "must be an int >= 1")
         self._stride = max(1, int(stride))

@@ -79,14 +79,3 @@ def check_time(name: str, value: Any) -> float:
     if not math.isfinite(float(value)):
         raise ConfigError(name, value, "must be finite")
     return float(value)
-
-
-def check_number(name: str, value: Any, *, positive: bool = False) -> float:
-    """A finite real number >= 0 (> 0 with ``positive``), for constructor arguments."""
-    ok_type = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
-        value, (bool, np.bool_)
-    )
-    number = float(value) if ok_type else math.nan
-    if not (math.isfinite(number) and (number > 0.0 if positive else number >= 0.0)):
-        raise ConfigError(name, value, "must be finite and " + ("> 0" if positive else ">= 0"))
-    return number

@@ -8,11 +8,11 @@ from predforce.control.modes.base import (
     CommandGenerator,
     CommandTarget,
     Measurement,
-    check_number,
     unpack_measurement,
 )
 from predforce.control.rule import check_rotation, target_command
 from predforce.control.tangent.base import as_vector3
+from predforce.errors import check_number
 
 
 class ForceAccommodationGenerator(CommandGenerator):

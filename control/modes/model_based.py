@@ -8,12 +8,11 @@ from predforce.control.modes.base import (
     CommandGenerator,
     CommandTarget,
     Measurement,
-    check_number,
     unpack_measurement,
 )
 from predforce.control.rule import check_rotation, target_command
 from predforce.control.tangent.base import MAX_POSITION_M, as_vector3
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_number
 from predforce.robots.paths import ConstraintPath
 
 _F64 = np.dtype(np.float64)

@@ -10,14 +10,13 @@ from predforce.control.modes.base import (
     CommandGenerator,
     CommandTarget,
     Measurement,
-    check_number,
     check_time,
     unpack_measurement,
 )
 from predforce.control.orientation import OrientationFollower
 from predforce.control.rule import check_rotation, target_command
 from predforce.control.tangent import TangentEstimator
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_number
 
 
 class PredictiveForceGenerator(CommandGenerator):

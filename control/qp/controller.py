@@ -46,16 +46,8 @@ from predforce.control.qp.limits import ConfigurationLimit, VelocityLimit
 from predforce.control.qp.problem import QPProblem
 from predforce.control.qp.solvers import QPResult, make_solver
 from predforce.control.qp.tasks import DampingTask, FrameTask, PostureTask
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_number
 from predforce.robots.registry import Robot
-
-
-def _positive(name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(name, value, "must be a number")
-    if not math.isfinite(value) or value <= 0.0:
-        raise ConfigError(name, value, "must be finite and > 0")
-    return float(value)
 
 
 def _array(value: object, shape: tuple[int, ...], field: str) -> np.ndarray:
@@ -120,11 +112,15 @@ class ArmController:
         self.configuration = Configuration(robot)
         self.frame_task = FrameTask(position_weight, orientation_weight)
         self.posture_task = PostureTask(posture_weight, posture_gain_per_s)
-        self.damping_task = DampingTask(_positive("damping", damping))
+        self.damping_task = DampingTask(check_number("damping", damping, positive=True))
         self.configuration_limit = ConfigurationLimit(configuration_limit_gain)
         self.velocity_limit = VelocityLimit(robot.v_max)
-        self.max_tool_speed_m_per_s = _positive("max_tool_speed_m_per_s", max_tool_speed_m_per_s)
-        self.max_tool_rate_rad_per_s = _positive("max_tool_rate_rad_per_s", max_tool_rate_rad_per_s)
+        self.max_tool_speed_m_per_s = check_number(
+            "max_tool_speed_m_per_s", max_tool_speed_m_per_s, positive=True
+        )
+        self.max_tool_rate_rad_per_s = check_number(
+            "max_tool_rate_rad_per_s", max_tool_rate_rad_per_s, positive=True
+        )
         self.solver_name = solver
         self.solver = make_solver(solver, robot.nv, **(solver_options or {}))
         self.q_home = np.array(robot.q_home, dtype=np.float64)
@@ -139,9 +135,9 @@ class ArmController:
         self._q_limits = np.stack((robot.q_min, robot.q_max))
         v_max = self.velocity_limit.v_max
         self._recovery_speed = np.minimum(
-            _positive("recovery_speed_rad_per_s", recovery_speed_rad_per_s), v_max
+            check_number("recovery_speed_rad_per_s", recovery_speed_rad_per_s, positive=True), v_max
         )
-        self._recovery_weight = _positive("recovery_weight", recovery_weight)
+        self._recovery_weight = check_number("recovery_weight", recovery_weight, positive=True)
         # Clip rows (lower, upper): lower in [-v_max, 0], upper in [0, v_max].
         zero = np.zeros_like(v_max)
         self._bounds_floor = np.stack((-v_max, zero))

@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from predforce.control.tangent.estimate import TangentEstimate
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_number
 
 DEFAULT_SAMPLE_SPACING_M = 5e-4
 NOISE_SPACING_FACTOR = 2.0
@@ -82,20 +82,6 @@ REJECTED = Fit(_ZERO3, -1.0)
 """Returned by :meth:`TangentEstimator._fit` when the history does not support a tangent."""
 
 
-def check_positive(field: str, value: float, *, allow_zero: bool = False) -> float:
-    """Return ``value`` as a float, or raise ConfigError if it is not a real number (bools
-    and strings are not), finite and > 0 (>= 0)."""
-    if not _is_real(value):
-        raise ConfigError(field, value, "must be a number")
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(field, value, "must be a number") from None
-    if not math.isfinite(number) or number < 0.0 or (number == 0.0 and not allow_zero):
-        raise ConfigError(field, value, "must be finite and >= 0" if allow_zero else "must be > 0")
-    return number
-
-
 class WindowGates(NamedTuple):
     """Validated gates of a windowed fit (see :func:`travel_chord`)."""
 
@@ -113,16 +99,16 @@ def window_gates(
     max_residual_ratio: float,
 ) -> WindowGates:
     """Check the gates of a windowed estimator; ``min_travel_m`` defaults to a window fraction."""
-    window = check_positive("window_m", window_m)
+    window = check_number("window_m", window_m, positive=True)
     travel = window * default_travel_fraction if min_travel_m is None else min_travel_m
-    straightness = check_positive("min_straightness", min_straightness)
+    straightness = check_number("min_straightness", min_straightness, positive=True)
     if straightness > 1.0:
         raise ConfigError("min_straightness", min_straightness, "must be <= 1")
     return WindowGates(
         window,
-        check_positive("min_travel_m", travel),
+        check_number("min_travel_m", travel, positive=True),
         straightness,
-        check_positive("max_residual_ratio", max_residual_ratio),
+        check_number("max_residual_ratio", max_residual_ratio, positive=True),
     )
 
 
@@ -202,9 +188,9 @@ class TangentEstimator(ABC):
         flip_confirm_samples: int = 3,
         history_m: float = 0.0,
     ) -> None:
-        spacing = check_positive("sample_spacing_m", sample_spacing_m)
-        self.noise_m = check_positive("noise_m", noise_m, allow_zero=True)
-        turn = check_positive("max_turn_rad", max_turn_rad)
+        spacing = check_number("sample_spacing_m", sample_spacing_m, positive=True)
+        self.noise_m = check_number("noise_m", noise_m)
+        turn = check_number("max_turn_rad", max_turn_rad, positive=True)
         if turn > math.pi:
             raise ConfigError("max_turn_rad", max_turn_rad, "must be <= pi")
         # (an integral float is fine: scenario files give every estimator parameter as one)
@@ -218,7 +204,7 @@ class TangentEstimator(ABC):
             or not 1 <= flip_confirm_samples <= 1_000_000
         ):
             raise ConfigError("flip_confirm_samples", flip_confirm_samples, "must be an int >= 1")
-        history = check_positive("history_m", history_m, allow_zero=True)
+        history = check_number("history_m", history_m)
         self.sample_spacing_m = max(spacing, NOISE_SPACING_FACTOR * self.noise_m)
         self.max_turn_rad = turn
         self.flip_confirm_samples = int(flip_confirm_samples)

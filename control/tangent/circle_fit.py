@@ -12,12 +12,12 @@ from predforce.control.tangent.base import (
     REJECTED,
     Fit,
     TangentEstimator,
-    check_positive,
     line_fit,
     travel_chord,
     window_gates,
     window_start,
 )
+from predforce.errors import check_number
 
 _RESIDUAL_FLOOR_M = 1e-7
 _MIN_CIRCLE_SAMPLES = 5
@@ -92,9 +92,7 @@ class CircleFitTangentEstimator(TangentEstimator):
             self.min_straightness,
             self.max_residual_ratio,
         ) = window_gates(window_m, min_travel_m, 1.0 / 8.0, min_straightness, max_residual_ratio)
-        self.curvature_significance = check_positive(
-            "curvature_significance", curvature_significance, allow_zero=True
-        )
+        self.curvature_significance = check_number("curvature_significance", curvature_significance)
         super().__init__(
             initial_tangent,
             sample_spacing_m=sample_spacing_m,

@@ -12,8 +12,8 @@ from predforce.control.tangent.base import (
     NOISE_TRAVEL_FACTOR,
     Fit,
     TangentEstimator,
-    check_positive,
 )
+from predforce.errors import check_number
 
 
 class DisplacementTangentEstimator(TangentEstimator):
@@ -45,7 +45,7 @@ class DisplacementTangentEstimator(TangentEstimator):
         max_turn_rad: float = math.pi / 2.0,
         flip_confirm_samples: int = 3,
     ) -> None:
-        self.min_distance_m = check_positive("min_distance_m", min_distance_m)
+        self.min_distance_m = check_number("min_distance_m", min_distance_m, positive=True)
         super().__init__(
             initial_tangent,
             sample_spacing_m=sample_spacing_m,
