@@ -69,8 +69,6 @@ class HybridCommander:
         self._q = q0
         self._qp_ok = True
         self._end_since_s: float | None = None
-        self._last_t_meas_s = -np.inf
-        self._last_new_s = 0.0
 
     @property
     def source(self) -> Source:
@@ -93,9 +91,7 @@ class HybridCommander:
         auto = self.generator.target(measurement)
         estimate = self.generator.estimator.estimate
         force_along_n = self.stiffness_n_per_m * float(view.d_paired @ auto.tangent)
-        if view.t_meas_s > self._last_t_meas_s:
-            self._last_t_meas_s, self._last_new_s = view.t_meas_s, t_s
-        fresh = t_s - self._last_new_s <= self.supervisor.limits.stale_timeout_s
+        fresh = self.supervisor.measurement_fresh(t_s, view.t_meas_s)
         switch = self.switch
         switch.update(
             SwitchInput(

@@ -202,6 +202,11 @@ class SafetySupervisor:
         self._invalid_since_s: float | None = None
         self._recovering: np.ndarray | None = None
 
+    def measurement_fresh(self, t_s: float, t_meas_s: float) -> bool:
+        """Whether a Pt stamped ``t_meas_s`` seen at ``t_s`` keeps the stream fresh: it is
+        new, or the last new one is no older than ``stale_timeout_s`` (no state change)."""
+        return t_meas_s > self._last_t_meas or t_s - self._last_new_s <= self.limits.stale_timeout_s
+
     def _conditions(self, inp: SupervisorInput) -> dict[str, str]:
         lim = self.limits
         found: dict[str, str] = {}
