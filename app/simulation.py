@@ -301,12 +301,6 @@ def make_source(scenario: Scenario, rng: np.random.Generator) -> InputSource:
 
 
 _REJECT_CODES = {reason: i + 1 for i, reason in enumerate((*FAULT_REASONS, "duplicate"))}
-TOOL_SPEED_CAP_M_PER_S = 1.0
-TOOL_RATE_CAP_RAD_PER_S = 2.0
-"""The arm's caps on the tool's speed and turn rate, above the command's rate limits: room
-to catch up a lag (after a singularity, a joint limit, lost packets). Measured: caps at the
-command's own limits (0.25 m/s, 1 rad/s) leave a UR5 started in its wrist singularity
-stuck there; their ratio matters (2 rad per m escapes, 4 does not)."""
 GATE_NOISE_SIGMAS = 8.5
 """Jump gate allowance per noise sigma: the difference of two noisy samples has sigma
 sqrt(2) per axis, so 8.5 sigmas are 6 of its sigmas (chi with 3 degrees of freedom)."""
@@ -357,12 +351,7 @@ def simulate(
         min(scenario.manual_max_speed_m_per_s, scenario.max_command_speed_m_per_s),
         scenario.max_command_rate_rad_per_s,
     )
-    controller = ArmController(
-        robot,
-        solver=scenario.solver,
-        max_tool_speed_m_per_s=TOOL_SPEED_CAP_M_PER_S,
-        max_tool_rate_rad_per_s=TOOL_RATE_CAP_RAD_PER_S,
-    )
+    controller = ArmController(robot, solver=scenario.solver)
     plant = build_plant(scenario, true_path)
     rate = RateLimit(scenario.max_command_speed_m_per_s, scenario.max_command_rate_rad_per_s)
     max_step_m, max_turn_rad = rate.max_step_m(dt_s), rate.max_turn_rad(dt_s)

@@ -78,7 +78,11 @@ class ArmController:
         damping: ``lambda``, > 0.
         configuration_limit_gain: ``g`` in (0, 1].
         max_tool_speed_m_per_s: cap of the desired tool linear speed [m/s].
-        max_tool_rate_rad_per_s: cap of the desired tool angular speed [rad/s].
+        max_tool_rate_rad_per_s: cap of the desired tool angular speed [rad/s]. Both caps
+            sit above the command's rate limits (0.25 m/s, 1 rad/s by default) to leave room
+            to catch up a lag: measured, caps at those limits leave a UR5 started in its
+            wrist singularity stuck there, and their ratio matters (2 rad per m escapes,
+            4 does not).
         recovery_speed_rad_per_s: ``v_r``, the speed at which a joint outside its limits
             is brought back (capped at its ``v_max``) [rad/s].
         recovery_weight: ``w_r`` of the recovery term.
