@@ -362,7 +362,7 @@ def simulate(
         rng,
         np.random.default_rng([scenario.seed, 3]),
     )
-    sensor_guard, receiver_guard = _measurement_guards(scenario)
+    sensor_guard = _measurement_guard(scenario)
 
     record = (  # writes scenario.json now and metrics.json as the run goes
         RunRecord(out_dir, scenario, robot.name, partial(_metrics, scenario, setup))
@@ -437,6 +437,8 @@ def simulate(
     onboard_measured = (0.0, first.point, first.rotation @ setup.grasp_rotation0)
     target = CommandTarget(p_sent, rotation_sent, _initial_tangent(scenario, setup), False)
     sensor_guard.anchor(-dt_s, first.point)  # the grasp point is known at the start
+    # The ground's stale clock starts when the first sample can arrive over the link.
+    last_stamp_s, last_arrival_s = 0.0, delay_s + scenario.delay_jitter_s
     was_stale = False
     device_events = 0
     stale_cycles = 0
@@ -469,9 +471,10 @@ def simulate(
             telemetry = downlink.receive(t_s)
             if onboard:
                 stale = sensor_guard.stale(t_s)
-            else:
-                receiver_guard.check(telemetry.t_s, telemetry.p_act, clock_s=t_s)
-                stale = receiver_guard.stale(t_s)
+            else:  # the link delivers only guarded samples, newest first: watch arrivals
+                if telemetry.t_s > last_stamp_s:
+                    last_stamp_s, last_arrival_s = telemetry.t_s, t_s
+                stale = t_s - last_arrival_s > sensor_guard.stale_timeout_s
             if stale != was_stale:
                 was_stale = stale
                 events.append(
@@ -673,22 +676,14 @@ def _supervise(
     return action, CAUSES.index(new[0].cause) + 1 if new else 0
 
 
-def _measurement_guards(scenario: Scenario) -> tuple[MeasurementGuard, MeasurementGuard]:
-    """(guard of the sensor samples, guard of the telemetry as it arrives).
-
-    The stale timeout is the supervisor profile's (or ``stale_timeout_s``); over a delayed
-    link the receiver's stale clock starts when the first sample can arrive.
-    """
-    limits = _supervisor_limits(scenario)
-    options = {
-        "max_point_speed_m_per_s": scenario.max_point_speed_m_per_s,
-        "gate_m": scenario.measurement_gate_m + GATE_NOISE_SIGMAS * scenario.measurement_noise_m,
-        "stale_timeout_s": limits.stale_timeout_s,
-    }
-    frozen_after = FROZEN_AFTER_SAMPLES if scenario.measurement_noise_m > 0 else 0
-    return (
-        MeasurementGuard(frozen_after=frozen_after, **options),
-        MeasurementGuard(start_s=scenario.delay_s + scenario.delay_jitter_s, **options),
+def _measurement_guard(scenario: Scenario) -> MeasurementGuard:
+    """The guard of the sensor samples; its stale timeout is the supervisor profile's (or
+    ``stale_timeout_s``)."""
+    return MeasurementGuard(
+        max_point_speed_m_per_s=scenario.max_point_speed_m_per_s,
+        gate_m=scenario.measurement_gate_m + GATE_NOISE_SIGMAS * scenario.measurement_noise_m,
+        stale_timeout_s=_supervisor_limits(scenario).stale_timeout_s,
+        frozen_after=FROZEN_AFTER_SAMPLES if scenario.measurement_noise_m > 0 else 0,
     )
 
 

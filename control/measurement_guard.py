@@ -49,8 +49,6 @@ class MeasurementGuard:
         stale_timeout_s: longest time without an accepted sample before :meth:`stale` [s].
         frozen_after: identical consecutive points rejected as frozen from this count on
             (0: off; use it only when the sensor is known to be noisy).
-        start_s: time from which the stale clock runs (e.g. the first arrival expected
-            over a delayed link) [s].
 
     Raises:
         ConfigError: a parameter out of range.
@@ -62,7 +60,6 @@ class MeasurementGuard:
         gate_m: float = 0.005,
         stale_timeout_s: float = 0.05,
         frozen_after: int = 0,
-        start_s: float = 0.0,
     ) -> None:
         self.max_point_speed_m_per_s = check_number(
             "max_point_speed_m_per_s", max_point_speed_m_per_s, positive=True
@@ -77,7 +74,6 @@ class MeasurementGuard:
         self.accepted = 0
         self._last_t_s = -math.inf
         self._last_point: np.ndarray | None = None
-        self._last_accept_clock_s = check_number("start_s", start_s)
         self._raw_previous: np.ndarray | None = None
         self._identical = 0
 
@@ -91,27 +87,26 @@ class MeasurementGuard:
         """Number of samples rejected as faults (every reason but ``duplicate``)."""
         return sum(self.rejected[r] for r in FAULT_REASONS)
 
-    def check(self, t_s: float, point: object, clock_s: float | None = None) -> str | None:
+    def check(self, t_s: float, point: object) -> str | None:
         """Accept the sample (returns None) or reject it (returns the reason).
 
         Args:
             t_s: the sample's measurement time [s].
             point: the measured Pt (3,) [m].
-            clock_s: the receiver's time now, for the stale clock (default ``t_s``).
         """
         reason, p = self._reason(t_s, point)
         if reason is None:
             self.accepted += 1
             self._last_t_s = float(t_s)
             self._last_point = p.copy() if p is point else p
-            self._last_accept_clock_s = float(t_s if clock_s is None else clock_s)
         else:
             self.rejected[reason] += 1
         return reason
 
-    def stale(self, clock_s: float) -> bool:
-        """True when no sample was accepted for longer than ``stale_timeout_s``."""
-        return clock_s - self._last_accept_clock_s > self.stale_timeout_s
+    def stale(self, t_s: float) -> bool:
+        """True when no sample (nor the :meth:`anchor`) is newer than ``t_s`` minus
+        ``stale_timeout_s``: nothing fresh has been accepted."""
+        return t_s - self._last_t_s > self.stale_timeout_s
 
     def _reason(self, t_s: float, point: object) -> tuple[str | None, np.ndarray | None]:
         if isinstance(t_s, bool) or not isinstance(t_s, (int, float, np.floating)):
