@@ -1,9 +1,5 @@
-"""Communication between the ground (operator, assist, generator) and the robot.
-
-A :class:`Link` is one direction of the link: a packet sent at ``t`` arrives at
-``t + delay_s + jitter`` (jitter ~ U(0, jitter_s)), or never (probability ``loss``). The
-receiver holds the newest packet that has arrived (zero-order hold); a packet overtaken by
-a newer one is discarded, so the stream never goes back in time.
+"""What crosses the link between the ground (operator, assist, generator) and the robot,
+and what the ground needs to work under its delay.
 
 Delay compensation (METHOD.md section 3) needs three things from the ground side:
 
@@ -30,12 +26,12 @@ from __future__ import annotations
 import math
 from bisect import bisect_right
 from collections import deque
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_in_range
 
 
 class Telemetry(NamedTuple):
@@ -62,70 +58,6 @@ class SentCommand(NamedTuple):
     rotation_cmd: np.ndarray
 
 
-def _check(name: str, value: float, lo: float, hi: float) -> float:
-    number = float(value)
-    if not math.isfinite(number) or not lo <= number <= hi:
-        raise ConfigError(name, value, f"must be finite, in [{lo:g}, {hi:g}]")
-    return number
-
-
-class Link:
-    """One direction of the communication link: delay, jitter and packet loss.
-
-    Args:
-        delay_s: fixed one-way delay [s], >= 0.
-        jitter_s: extra delay drawn uniformly from [0, jitter_s] per packet [s].
-        loss: probability that a packet is lost, in [0, 1).
-        initial: the item the receiver holds before the first packet arrives.
-        rng: random generator for jitter and loss (seeded by the caller).
-    """
-
-    def __init__(
-        self,
-        delay_s: float,
-        initial: Any,
-        jitter_s: float = 0.0,
-        loss: float = 0.0,
-        rng: np.random.Generator | None = None,
-    ) -> None:
-        self.delay_s = _check("delay_s", delay_s, 0.0, 60.0)
-        self.jitter_s = _check("delay_jitter_s", jitter_s, 0.0, 60.0)
-        self.loss = _check("packet_loss", loss, 0.0, 0.99)
-        self._rng = rng if rng is not None else np.random.default_rng(0)
-        self._in_flight: deque[tuple[float, float, Any]] = deque()
-        self._held: Any = initial
-        self._held_sent_s = -math.inf
-        self.sent = 0
-        self.lost = 0
-
-    def send(self, t_s: float, item: Any) -> None:
-        """Send ``item`` at time ``t_s`` (items must be sent in time order)."""
-        self.sent += 1
-        if self.loss > 0.0 and self._rng.random() < self.loss:
-            self.lost += 1
-            return
-        jitter = self._rng.uniform(0.0, self.jitter_s) if self.jitter_s > 0.0 else 0.0
-        self._in_flight.append((t_s + self.delay_s + jitter, t_s, item))
-
-    def receive(self, t_s: float) -> Any:
-        """The newest item (by send time) that has arrived by ``t_s``; held otherwise."""
-        if self.jitter_s == 0.0:
-            # Arrival order is send order: pop from the front.
-            while self._in_flight and self._in_flight[0][0] <= t_s + 1e-9:
-                _, sent_s, self._held = self._in_flight.popleft()
-                self._held_sent_s = sent_s
-            return self._held
-        remaining: deque[tuple[float, float, Any]] = deque()
-        for arrival_s, sent_s, item in self._in_flight:
-            if arrival_s <= t_s + 1e-9:
-                if sent_s > self._held_sent_s:
-                    self._held, self._held_sent_s = item, sent_s
-            else:
-                remaining.append((arrival_s, sent_s, item))
-        self._in_flight = remaining
-        return self._held
-
-
 class CommandHistory:
     """The commands sent, looked up by stamp; keeps the last ``horizon_s`` of them.
 
@@ -134,7 +66,7 @@ class CommandHistory:
     """
 
     def __init__(self, horizon_s: float) -> None:
-        self.horizon_s = _check("horizon_s", horizon_s, 0.0, 1e4)
+        self.horizon_s = check_in_range("horizon_s", horizon_s, 0.0, 1e4)
         self._stamps: deque[float] = deque()
         self._commands: deque[SentCommand] = deque()
 
@@ -202,12 +134,12 @@ class AdmittanceFit:
         prior_weight: float = 1.0,
         min_samples: float = 500.0,
     ) -> None:
-        self.window_s = _check("window_s", window_s, 1e-6, 1e3)
-        self.min_samples = _check("min_samples", min_samples, 0.0, 1e9)
-        self.memory_s = _check("memory_s", memory_s, 1e-3, 1e6)
-        self.min_speed_m_per_s = _check("min_speed_m_per_s", min_speed_m_per_s, 0.0, 1e3)
-        self.max_admittance = _check("max_admittance", max_admittance, 0.0, 1e6)
-        self.prior_weight = _check("prior_weight", prior_weight, 1e-9, 1e9)
+        self.window_s = check_in_range("window_s", window_s, 1e-6, 1e3)
+        self.min_samples = check_in_range("min_samples", min_samples, 0.0, 1e9)
+        self.memory_s = check_in_range("memory_s", memory_s, 1e-3, 1e6)
+        self.min_speed_m_per_s = check_in_range("min_speed_m_per_s", min_speed_m_per_s, 0.0, 1e3)
+        self.max_admittance = check_in_range("max_admittance", max_admittance, 0.0, 1e6)
+        self.prior_weight = check_in_range("prior_weight", prior_weight, 1e-9, 1e9)
         self._samples: deque[tuple[float, np.ndarray, float]] = deque()
         self._force_sum = 0.0
         # weighted sums of 1, F, F^2, v, F v
@@ -277,9 +209,9 @@ class AdvanceModel:
     def __init__(
         self, stiffness_n_per_m: float, horizon_s: float, max_offset_m: float = math.inf
     ) -> None:
-        self.stiffness_n_per_m = _check("stiffness_n_per_m", stiffness_n_per_m, 1e-9, 1e12)
+        self.stiffness_n_per_m = check_in_range("stiffness_n_per_m", stiffness_n_per_m, 1e-9, 1e12)
         self.max_offset_m = float(max_offset_m)
-        self.horizon_s = _check("horizon_s", horizon_s, 0.0, 1e4)
+        self.horizon_s = check_in_range("horizon_s", horizon_s, 0.0, 1e4)
         self._stamps: deque[float] = deque()
         self._s: deque[float] = deque()
         self._offset_m = 0.0
@@ -334,7 +266,7 @@ class RotationRate:
     """
 
     def __init__(self, min_distance_m: float = 0.005) -> None:
-        self.min_distance_m = _check("min_distance_m", min_distance_m, 1e-9, 1e3)
+        self.min_distance_m = check_in_range("min_distance_m", min_distance_m, 1e-9, 1e3)
         self._p0: np.ndarray | None = None
         self._r0 = np.eye(3)
         self.rate_per_m = np.zeros(3)

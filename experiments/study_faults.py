@@ -26,9 +26,9 @@ import matplotlib.pyplot as plt
 from _common import study_arguments, write_table
 
 from predforce.errors import ConfigError
-from predforce.robots.start_configs import conditioning
 from predforce.scenario import load_scenario
 from predforce.simulation import RunResult, simulate
+from predforce.worlds.start_configs import conditioning
 
 MODES = ("auto", "hybrid", "manual")
 WINDOW_S = (2.0, 3.0)

@@ -12,7 +12,6 @@ from predforce.control.delay import (
     AdmittanceFit,
     AdvanceModel,
     CommandHistory,
-    Link,
     RotationRate,
     SentCommand,
 )
@@ -20,6 +19,7 @@ from predforce.errors import ConfigError
 from predforce.runlog import ASSIST_COLUMNS
 from predforce.scenario import load_scenario
 from predforce.simulation import simulate
+from predforce.worlds.link import Link
 
 DT = 0.001
 

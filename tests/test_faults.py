@@ -19,10 +19,10 @@ import predforce.simulation as simulation
 from predforce.control.measurement_guard import MeasurementGuard
 from predforce.errors import ConfigError, UnreachableError
 from predforce.invariants import check_invariants
-from predforce.robots.start_configs import conditioning
 from predforce.runlog import log_columns
 from predforce.scenario import load_scenario
 from predforce.simulation import RunResult, simulate
+from predforce.worlds.start_configs import conditioning
 
 BASE = load_scenario("hinge-panel").with_overrides(duration_s=3.0)
 

@@ -100,7 +100,7 @@ def test_ids_are_stable_and_distinct(tmp_path: Path) -> None:
 
 def test_base_from_file_and_inline(tmp_path: Path) -> None:
     scenario = yaml.safe_load(
-        (Path(__file__).parents[1] / "app/scenarios/hinge-panel.yaml").read_text()
+        (Path(__file__).parents[1] / "runner/scenarios/hinge-panel.yaml").read_text()
     )
     (tmp_path / "mine.yaml").write_text(yaml.safe_dump(scenario))
     (tmp_path / "grid.yaml").write_text(

@@ -1,4 +1,4 @@
-"""Tests of robots/truss.py (quasi-static plant) and robots/geometry.py (drawing)."""
+"""Tests of worlds/truss.py (quasi-static plant) and worlds/satellite.py (drawing)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from predforce.errors import ConfigError
-from predforce.robots.geometry import SatelliteGeometry
 from predforce.robots.paths import (
     CompoundPath,
     HingePath,
@@ -19,7 +18,8 @@ from predforce.robots.paths import (
     SlidePath,
     SplinePath,
 )
-from predforce.robots.truss import PlantState, TrussPlant
+from predforce.worlds.satellite import SatelliteGeometry
+from predforce.worlds.truss import PlantState, TrussPlant
 
 DT = 0.001
 

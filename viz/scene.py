@@ -20,7 +20,6 @@ import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
-from predforce.robots.geometry import SatelliteGeometry
 from predforce.robots.paths import ConstraintPath
 from predforce.robots.registry import Robot, load_robot
 from predforce.scenario import Scenario
@@ -36,6 +35,7 @@ from predforce.viz.shapes import (
     set_pose,
     translation,
 )
+from predforce.worlds.satellite import SatelliteGeometry
 
 ROOT = "predforce"
 OVERLAY = f"{ROOT}/overlay"

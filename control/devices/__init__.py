@@ -1,7 +1,7 @@
 """Input devices behind one interface (:class:`~predforce.control.devices.base.DeviceInput`).
 
 ``open_device(name)`` opens a real device by name; the simulated operators live in
-:mod:`predforce.control.operators`.
+:mod:`predforce.worlds.operators`.
 """
 
 from __future__ import annotations

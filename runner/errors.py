@@ -57,3 +57,21 @@ def check_non_negative_fields(obj: Any, prefix: str, *, strictly_positive: bool 
         if not ok:
             bound = "> 0" if strictly_positive else ">= 0"
             raise ConfigError(f"{prefix}.{name}", value, f"must be finite and {bound}")
+
+
+def check_in_range(name: str, value: Any, lo: float, hi: float) -> float:
+    """``value`` as a float, finite and in ``[lo, hi]``; else ConfigError naming ``name``."""
+    number = check_finite(name, value)
+    if not lo <= number <= hi:
+        raise ConfigError(name, value, f"must be finite, in [{lo:g}, {hi:g}]")
+    return number
+
+
+def check_finite(name: str, value: Any) -> float:
+    """``value`` as a finite float (not a bool or a string); else ConfigError naming ``name``."""
+    if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)):
+        raise ConfigError(name, value, "must be a number")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ConfigError(name, value, "must be finite")
+    return number

@@ -18,9 +18,9 @@ import yaml
 
 from predforce.control.tangent import make_estimator
 from predforce.errors import ConfigError
-from predforce.robots.model_error import perturb_path_spec
 from predforce.robots.paths import path_from_spec
 from predforce.robots.registry import ROBOT_NAMES
+from predforce.worlds.model_error import perturb_path_spec
 
 MODES = ("auto", "model-based", "force-accommodation", "manual", "hybrid")
 OPERATORS = ("assisted", "unassisted", "gamepad", "keyboard", "spacemouse")
@@ -430,7 +430,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
 
 
 def _check_estimator(kwargs: Mapping[str, Any]) -> None:
-    """Build the estimator as the run will (app/simulation.py), so that an unknown or bad
+    """Build the estimator as the run will (runner/simulation.py), so that an unknown or bad
     ``estimator_params`` entry is a load error, not one at run start."""
     params = {
         "noise_m": kwargs.get("measurement_noise_m", 0.0),

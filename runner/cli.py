@@ -21,7 +21,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from predforce.control.operators import OPERATOR_MODELS
 from predforce.errors import ConfigError, PredforceError
 from predforce.scenario import (
     MODES,
@@ -31,6 +30,7 @@ from predforce.scenario import (
     builtin_scenario_names,
     load_scenario,
 )
+from predforce.worlds.operators import OPERATOR_MODELS
 
 #: Scenario fields that ``predforce run`` options override, and the option of each.
 OVERRIDE_OPTIONS: dict[str, str] = {

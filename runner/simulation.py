@@ -30,9 +30,8 @@ import numpy as np
 import pinocchio as pin
 
 from predforce.control.assist import AssistCues, AssistStation, DeviceMapping, StationView
-from predforce.control.delay import CommandHistory, Link, SentCommand, Telemetry
+from predforce.control.delay import CommandHistory, SentCommand, Telemetry
 from predforce.control.devices.base import InputSource
-from predforce.control.devices.disconnecting import DisconnectingSource
 from predforce.control.filtering import PointFilter
 from predforce.control.hybrid import HybridCommander
 from predforce.control.measurement_guard import FAULT_REASONS, MeasurementGuard
@@ -45,15 +44,8 @@ from predforce.control.modes import (
     PredictiveForceGenerator,
 )
 from predforce.control.modes.manual import RateControl
-from predforce.control.operators import (
-    OPERATOR_MODELS,
-    AssistedOperator,
-    OperatorParams,
-    UnassistedOperator,
-)
 from predforce.control.qp import ArmController, solve_ik
 from predforce.control.rule import RateLimit, step_toward, turn_toward
-from predforce.control.scripted_operator import HybridOperator
 from predforce.control.supervisor import (
     CAUSES,
     Action,
@@ -67,15 +59,24 @@ from predforce.control.switch import CommandSwitch, SwitchParams
 from predforce.control.tangent import TangentEstimator, make_estimator
 from predforce.errors import ConfigError, UnreachableError
 from predforce.metrics import compute_metrics
-from predforce.robots.model_error import perturb_path_spec
 from predforce.robots.paths import ConstraintPath, path_from_spec
 from predforce.robots.registry import Robot, load_robot
-from predforce.robots.sensor import PointSensor
-from predforce.robots.start_configs import outside_limits_start, singular_start
-from predforce.robots.truss import TrussPlant
 from predforce.run_record import RunRecord
 from predforce.runlog import ASSIST_COLUMNS, HYBRID_COLUMNS, RunLog
 from predforce.scenario import Scenario
+from predforce.worlds.faulty_device import DisconnectingSource
+from predforce.worlds.link import Link
+from predforce.worlds.model_error import perturb_path_spec
+from predforce.worlds.operators import (
+    OPERATOR_MODELS,
+    AssistedOperator,
+    OperatorParams,
+    UnassistedOperator,
+)
+from predforce.worlds.scripted_operator import HybridOperator
+from predforce.worlds.sensor import PointSensor
+from predforce.worlds.start_configs import outside_limits_start, singular_start
+from predforce.worlds.truss import TrussPlant
 
 REACH_CHECK_SAMPLES = 9
 REACH_CHECK_SPACING_M = 0.02

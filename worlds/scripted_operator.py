@@ -23,8 +23,8 @@ import numpy as np
 
 from predforce.control.assist import StationView
 from predforce.control.devices.base import DeviceInput, zero_input
-from predforce.control.operators import AssistedOperator, UnassistedOperator
 from predforce.control.switch import Source, SwitchState
+from predforce.worlds.operators import AssistedOperator, UnassistedOperator
 
 STOP_PRELOAD = 0.2
 """Fraction of |Fd| the operator keeps against the end stop."""
