@@ -75,7 +75,7 @@ from predforce.control.modes import Measurement
 from predforce.control.qp import ArmController
 from predforce.control.rule import RateLimit, step_toward, turn_toward
 from predforce.errors import PredforceError
-from predforce.robots.registry import ROBOT_NAMES, load_robot
+from predforce.robots.arm import ROBOT_NAMES, load_robot
 from predforce.scenario import Scenario, load_scenario
 
 # The closed loop's own helpers, so the timed cycle is the one simulate() runs.

@@ -22,7 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from _common import metric, run_grid, study_arguments, write_table
 
-from predforce.robots.registry import ROBOT_NAMES
+from predforce.robots.arm import ROBOT_NAMES
 from predforce.scenario import builtin_scenario_names
 
 

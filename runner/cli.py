@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from predforce.errors import ConfigError, PredforceError
+from predforce.robots.arm import ROBOT_NAMES
 from predforce.scenario import (
     MODES,
     OPERATORS,
@@ -71,7 +72,14 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--out", type=Path, default=Path("runs/latest"), help="output folder")
     run.add_argument("--mode", choices=MODES, help="override the scenario's mode")
-    run.add_argument("--robot", help="override the robot (an example-robot-data name)")
+    run.add_argument(
+        "--robot",
+        help=(
+            f"override the robot: a preset ({', '.join(ROBOT_NAMES)}), any example-robot-data"
+            " name (e.g. ur3_limited, z1) or a path to a .urdf file; for the tool frame, locked"
+            " joints and q_home use the scenario's robot: mapping (see predforce.robots.arm)"
+        ),
+    )
     run.add_argument("--delay-s", type=float, help="override the one-way delay [s]")
     run.add_argument("--duration-s", type=float, help="override the simulated duration [s]")
     run.add_argument("--seed", type=int, help="override the random seed")

@@ -7,7 +7,8 @@ finite              every number of the row is finite (command, force, joints, c
 cycle_clock         one row per cycle: ``t`` is exactly ``k dt_s`` for row ``k``
 joint_limits        every joint within its limits (a joint that started outside never
                     goes farther out)
-joint_speed         ``|q_k - q_{k-1}| / dt_s`` within the joint speed limits
+joint_speed         ``|q_k - q_{k-1}| / dt_s`` within the joint speed limits (per
+                    velocity dof: a continuous joint's angle step, wrapped)
 command_step        the command sent (``cmd_*``) moves by no more than the rate limit
                     (speed x dt_s) per cycle, whatever the source and across switches
 force_limit         supervised runs: ``|F|`` above the supervisor's force limit for no
@@ -33,7 +34,7 @@ import numpy as np
 
 from predforce.control.supervisor import supervisor_limits
 from predforce.errors import ConfigError
-from predforce.robots.registry import Robot, load_robot
+from predforce.robots.arm import UNLIMITED_POSITION, Robot, load_robot
 from predforce.runlog import log_columns, read_log_csv
 from predforce.scenario import Scenario, scenario_from_dict
 from predforce.simulation import RunResult
@@ -110,6 +111,8 @@ def check_log(
     first("cycle_clock", clock_error > rounding * cycles * dt_s, "t is not k dt_s")
     q = numeric[:, 14 : 14 + nq]
     excess = np.maximum(robot.q_min - q, q - robot.q_max)
+    # No limit (continuous joints: q_min = -inf): never past it, and no inf - inf below.
+    np.maximum(excess, -UNLIMITED_POSITION, out=excess)
     started_out = excess[0] > 0
     grows = np.zeros(len(q), dtype=bool)
     limit_tolerance = LIMIT_TOLERANCE_RAD + rounding * np.abs(q).max()
@@ -119,7 +122,7 @@ def check_log(
         np.any((excess > limit_tolerance) & ~started_out, axis=1) | grows,
         "a joint past its limit",
     )
-    speed = np.abs(np.diff(q, axis=0)) / dt_s
+    speed = np.abs(robot.dof_steps(q)) / dt_s  # per velocity dof (nv); angles of (cos, sin)
     speed_limit = robot.v_max * (1 + SPEED_TOLERANCE) + 2 * limit_tolerance / dt_s
     first(
         "joint_speed",

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from predforce.robots.arm import UNLIMITED_POSITION
 from predforce.robots.paths import ConstraintPath
 
 METRIC_KEYS = (
@@ -60,6 +61,21 @@ def working_window(s_m: np.ndarray, length_m: float) -> slice:
     return slice(first, max(first, last) + 1)
 
 
+def outside_limits(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray) -> np.ndarray:
+    """Rows of ``q`` (N, nq) with a coordinate outside ``[q_min, q_max]`` (N,) bool.
+
+    A limit that is not finite, or at least ``UNLIMITED_POSITION`` in magnitude, is no
+    limit (continuous joints, URDFs without limits): it never counts as violated.
+    """
+    if not q.size:
+        return np.zeros(len(q), dtype=bool)
+    lower = np.asarray(q_min, dtype=np.float64)
+    upper = np.asarray(q_max, dtype=np.float64)
+    lower = np.where(np.isfinite(lower) & (np.abs(lower) < UNLIMITED_POSITION), lower, -np.inf)
+    upper = np.where(np.isfinite(upper) & (np.abs(upper) < UNLIMITED_POSITION), upper, np.inf)
+    return np.any((q < lower) | (q > upper), axis=1)
+
+
 def compute_metrics(
     path: ConstraintPath,
     t_s: np.ndarray,
@@ -73,7 +89,8 @@ def compute_metrics(
     """The METHOD.md 5.3 metrics of one run.
 
     Metrics of an empty working window (the point never reached 2% of the path) are
-    ``None`` (JSON null), never NaN.
+    ``None`` (JSON null), never NaN. ``joint_limit_violations`` counts the rows with a
+    joint outside its limits (:func:`outside_limits`: absent limits never violate).
     """
     length_m = path.length_m
     window = working_window(s_m, length_m)
@@ -89,7 +106,7 @@ def compute_metrics(
     progress = float(s_m[-1] / length_m) if s_m.size else 0.0
     finished = np.flatnonzero(s_m >= WINDOW_END_FRACTION * length_m)
     duration_s = float(t_s[finished[0]]) if finished.size else float(t_s[-1]) if t_s.size else 0.0
-    outside = np.any((q < q_min) | (q > q_max), axis=1) if q.size else np.zeros(0, bool)
+    outside = outside_limits(q, q_min, q_max)
     return {
         "normal_force_rms_n": normal_rms_out,
         "normal_force_ratio": normal_ratio,

@@ -8,6 +8,11 @@ dies without a chance to write (SIGKILL, the OOM killer, a power cut of the proc
 end of the run, finished or interrupted by an exception, replaces it with the final record
 (``"checkpoint": false``). ``scenario.json`` is written at the start, so a killed run still
 says what it ran.
+
+Both metrics records name the robot (``robot``) and the URDF file its model was parsed
+from (``robot_urdf``; "" for a model built in Python): a name alone can mislead, since
+example-robot-data 5.0 maps ``ur3`` to ``ur5_robot.urdf`` (a UR5; ``ur3_limited`` and
+``ur3_gripper`` are real UR3s).
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from predforce.robots.arm import robot_urdf
 from predforce.runlog import RunLog
 from predforce.scenario import Scenario, scenario_to_dict
 
@@ -50,7 +56,8 @@ class RunRecord:
     Args:
         out_dir: the run folder.
         scenario: the scenario being run.
-        robot_name: the robot's name for the records.
+        robot_name: the robot's name for the records (its URDF file is found from
+            ``scenario.robot``).
         metrics: the METHOD.md 5.3 metrics of the rows of a log.
         every_s: least wall time between two provisional records [s].
         clock: the wall clock [s].
@@ -71,6 +78,7 @@ class RunRecord:
         self.metrics_path = out_dir / "metrics.json"
         self._scenario = scenario
         self._robot_name = robot_name
+        self.robot_urdf = robot_urdf(scenario.robot)
         self._metrics = metrics
         self._every_s = every_s
         self._clock = clock
@@ -99,6 +107,7 @@ class RunRecord:
             {
                 "mode": scenario.mode,
                 "robot": self._robot_name,
+                "robot_urdf": self.robot_urdf,
                 "scenario": scenario.name,
                 "cycles": cycles,
                 "qp_failures": int(np.count_nonzero(log.column("qp_ok") == 0)),
@@ -116,5 +125,7 @@ class RunRecord:
         return record
 
     def finish(self, metrics: Mapping[str, Any]) -> None:
-        """Replace the provisional record with the final one (``"checkpoint": false``)."""
-        write_json_atomic(self.metrics_path, {**metrics, "checkpoint": False})
+        """Replace the provisional record with the final one (``"checkpoint": false``),
+        with ``robot_urdf``."""
+        record = {**metrics, "robot_urdf": self.robot_urdf, "checkpoint": False}
+        write_json_atomic(self.metrics_path, record)

@@ -18,8 +18,8 @@ import yaml
 
 from predforce.control.tangent import make_estimator
 from predforce.errors import ConfigError
+from predforce.robots.arm import ROBOT_NAMES, arm_spec, load_robot
 from predforce.robots.paths import path_from_spec
-from predforce.robots.registry import ROBOT_NAMES
 from predforce.worlds.model_error import perturb_path_spec
 
 MODES = ("auto", "model-based", "force-accommodation", "manual", "hybrid")
@@ -102,7 +102,7 @@ class Scenario:
     path: Mapping[str, Any]
     name: str = "scenario"
     description: str = ""
-    robot: str = "panda"
+    robot: str | Mapping[str, Any] = "panda"
     robot_base_position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     robot_base_rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
     stiffness_n_per_m: float = 2000.0
@@ -313,6 +313,16 @@ def _faults(value: Any) -> Faults:
     return faults
 
 
+def _robot_field(value: Any) -> str | dict[str, Any]:
+    """The ``robot`` field: a string (preset, example-robot-data name or .urdf path) as
+    given, or the mapping form as plain data. Any arm but a preset is built here, once, so a
+    wrong tool frame or joint name fails at load (ConfigError naming ``robot.<key>``)."""
+    spec = arm_spec(value)
+    if not (isinstance(value, str) and value in ROBOT_NAMES):
+        load_robot(spec)
+    return value if isinstance(value, str) else spec.to_dict()
+
+
 def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     """Validate a scenario mapping and build a :class:`Scenario`.
 
@@ -349,11 +359,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
                 raise ConfigError(name, data[name], "must be a string")
             kwargs[name] = data[name]
     if "robot" in data:
-        if not isinstance(data["robot"], str):
-            raise ConfigError("robot", data["robot"], "must be a robot name (a string)")
-        if data["robot"] not in ROBOT_NAMES:
-            raise ConfigError("robot", data["robot"], f"valid robots: {', '.join(ROBOT_NAMES)}")
-        kwargs["robot"] = data["robot"]
+        kwargs["robot"] = _robot_field(data["robot"])
     if "mode" in data:
         kwargs["mode"] = _choice(data["mode"], "mode", MODES)
     if "estimator" in data:

@@ -59,8 +59,8 @@ from predforce.control.switch import CommandSwitch, SwitchParams
 from predforce.control.tangent import TangentEstimator, make_estimator
 from predforce.errors import ConfigError, UnreachableError
 from predforce.metrics import compute_metrics
+from predforce.robots.arm import Robot, load_robot
 from predforce.robots.paths import ConstraintPath, path_from_spec
-from predforce.robots.registry import Robot, load_robot
 from predforce.run_record import RunRecord
 from predforce.runlog import ASSIST_COLUMNS, HYBRID_COLUMNS, RunLog
 from predforce.scenario import Scenario

@@ -12,7 +12,7 @@ import pytest
 
 from predforce.cli import main
 from predforce.metrics import METRIC_KEYS, compute_metrics
-from predforce.robots.registry import load_robot
+from predforce.robots.arm import load_robot
 from predforce.runlog import BASE_COLUMNS, read_log_csv
 from predforce.scenario import load_scenario
 from predforce.simulation import build_paths

@@ -24,7 +24,7 @@ from hypothesis import strategies as st
 
 from predforce.errors import ConfigError
 from predforce.invariants import check_invariants
-from predforce.robots.registry import load_robot
+from predforce.robots.arm import load_robot
 from predforce.scenario import scenario_from_dict
 from predforce.simulation import simulate
 

@@ -17,7 +17,7 @@ import pytest
 
 from predforce.errors import ConfigError
 from predforce.invariants import check_log, check_run_dir
-from predforce.robots.registry import Robot
+from predforce.robots.arm import Robot
 from predforce.runlog import log_columns
 from predforce.scenario import load_scenario
 from predforce.simulation import RunResult, simulate

@@ -20,7 +20,7 @@ from predforce.control.qp import (
     solve_ik,
 )
 from predforce.errors import ConfigError, UnreachableError
-from predforce.robots.registry import load_robot
+from predforce.robots.arm import load_robot
 
 ROBOTS = {name: load_robot(name) for name in ("panda", "ur5")}
 

@@ -8,7 +8,7 @@ import pytest
 
 from predforce.control.qp import solve_ik
 from predforce.errors import ConfigError
-from predforce.robots.registry import ROBOT_NAMES, load_robot
+from predforce.robots.arm import ROBOT_NAMES, load_robot
 
 TOOL_FRAMES = {"panda": "panda_hand_tcp", "ur5": "tool0", "ur10": "tool0", "xarm7": "link_eef"}
 

@@ -36,7 +36,7 @@ import pytest
 
 from predforce.errors import ConfigError
 from predforce.metrics import METRIC_KEYS
-from predforce.robots.registry import ROBOT_NAMES
+from predforce.robots.arm import ROBOT_NAMES
 from predforce.runlog import BASE_COLUMNS, log_columns, read_log_csv
 from predforce.scenario import Scenario, builtin_scenario_names, load_scenario, scenario_from_dict
 from predforce.simulation import RunResult, simulate

@@ -34,9 +34,9 @@ from predforce.control.rule import (
 )
 from predforce.control.tangent import ESTIMATOR_NAMES, make_estimator
 from predforce.errors import ConfigError
+from predforce.robots.arm import load_robot
 from predforce.robots.paths import PolylinePath, SlidePath, SplinePath, path_from_spec
 from predforce.robots.paths.factory import KINK_SPAN_M, MAX_KINK_DEG
-from predforce.robots.registry import load_robot
 
 START = [0.45, -0.1, 0.3]
 

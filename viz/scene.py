@@ -20,8 +20,8 @@ import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
+from predforce.robots.arm import Robot, load_robot
 from predforce.robots.paths import ConstraintPath
-from predforce.robots.registry import Robot, load_robot
 from predforce.scenario import Scenario
 from predforce.simulation import CycleState, build_paths, robot_base_pose
 from predforce.viz.overlay import OverlayPanel, assist_marks
@@ -106,11 +106,15 @@ class Scene:
         self.geometry = SatelliteGeometry.for_path(path)
         self.stiffness_n_per_m = stiffness_n_per_m
         self.target_force_n = target_force_n
-        self._visual_model = pin.buildGeomFromUrdf(
-            robot.model,
-            robot.urdf_path,
-            pin.GeometryType.VISUAL,
-            package_dirs=[robot.package_dir],
+        self._visual_model = (  # an arm built from a pin.Model in Python has no meshes
+            pin.buildGeomFromUrdf(
+                robot.model,
+                robot.urdf_path,
+                pin.GeometryType.VISUAL,
+                package_dirs=list(robot.package_dirs or (robot.package_dir,)),
+            )
+            if robot.urdf_path
+            else pin.GeometryModel()
         )
         self._visual_data = self._visual_model.createData()
         self._data = robot.model.createData()
@@ -129,7 +133,8 @@ class Scene:
 
     @classmethod
     def for_scenario(cls, scenario: Scenario) -> Scene:
-        """The scene of a scenario: its robot (placed) and its true path."""
+        """The scene of a scenario: its robot (a name or the mapping form, placed) and its
+        true path."""
         robot = load_robot(scenario.robot, base_pose=robot_base_pose(scenario))
         _, true_path = build_paths(scenario)
         return cls(robot, true_path, scenario.stiffness_n_per_m, scenario.target_force_n)

@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from predforce.errors import ConfigError, UnreachableError
-from predforce.robots.registry import Robot
+from predforce.robots.arm import Robot
 
 _CANDIDATE_VALUES_RAD = (0.0, np.pi / 2, -np.pi / 2, np.pi)
 _IK_ITERATIONS = 300
@@ -34,13 +34,16 @@ def conditioning(robot: Robot, q: np.ndarray) -> float:
 def _position_ik(
     robot: Robot, point: np.ndarray, q_seed: np.ndarray, held: dict[int, float]
 ) -> np.ndarray | None:
-    """Damped least squares on the tool position, joints in ``held`` fixed (None: failed)."""
+    """Damped least squares on the tool position, joints in ``held`` fixed (None: failed).
+
+    ``held`` maps velocity-dof indices to joint positions [rad]."""
     model, data = robot.model, robot.model.createData()
     q = q_seed.copy()
     for joint, value in held.items():
-        q[joint] = value
+        q = robot.with_dof(q, joint, value)
     free = np.array([i for i in range(robot.nv) if i not in held])
-    lo, hi = robot.q_min[free], robot.q_max[free]
+    limited = free[robot.dof_q_index[free] >= 0]  # continuous joints have no position limit
+    index, lo, hi = robot.dof_q_index[limited], robot.dof_q_min[limited], robot.dof_q_max[limited]
     for _ in range(_IK_ITERATIONS):
         pin.framesForwardKinematics(model, data, q)
         error = point - data.oMf[robot.tool_frame_id].translation
@@ -50,7 +53,13 @@ def _position_ik(
             model, data, q, robot.tool_frame_id, pin.LOCAL_WORLD_ALIGNED
         )[:3, free]
         step = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + 1e-6 * np.eye(3), error)
-        q[free] = np.clip(q[free] + step, lo, hi)
+        if robot.nq == robot.nv:
+            q[free] += step
+        else:  # (cos, sin) of continuous joints: integrate on the circle
+            dq = np.zeros(robot.nv)
+            dq[free] = step
+            q = pin.integrate(model, q, dq)
+        q[index] = np.clip(q[index], lo, hi)
     return None
 
 
@@ -67,7 +76,7 @@ def singular_start(robot: Robot, point: np.ndarray, q_seed: np.ndarray) -> np.nd
     best: tuple[float, np.ndarray] | None = None
     for joints in itertools.combinations(range(robot.nv), held_count):
         choices = [
-            [v for v in _CANDIDATE_VALUES_RAD if robot.q_min[j] <= v <= robot.q_max[j]]
+            [v for v in _CANDIDATE_VALUES_RAD if robot.dof_q_min[j] <= v <= robot.dof_q_max[j]]
             for j in joints
         ]
         for values in itertools.product(*choices):
@@ -92,18 +101,23 @@ def outside_limits_start(
         beyond_rad: how far past the nearer limit [rad], > 0.
 
     Raises:
-        ConfigError: ``joint`` is not a joint index of the robot.
+        ConfigError: ``joint`` is not a joint index of the robot, or has no position limits.
         UnreachableError: the other joints cannot bring the tool to the point.
     """
-    margin_low, margin_high = q_seed - robot.q_min, robot.q_max - q_seed
+    position = robot.dof_positions(q_seed)  # per velocity dof; continuous: no limits (inf)
+    margin_low, margin_high = position - robot.dof_q_min, robot.dof_q_max - position
     if joint is None:
         joint = int(np.argmin(np.minimum(margin_low, margin_high)))
     elif not 0 <= joint < robot.nv:
         raise ConfigError("faults.start_joint", joint, f"{robot.name} has joints 0..{robot.nv - 1}")
+    if not (np.isfinite(robot.dof_q_min[joint]) and np.isfinite(robot.dof_q_max[joint])):
+        raise ConfigError(
+            "faults.start_joint", joint, f"joint {robot.joint_names[joint]!r} has no limits"
+        )
     if margin_low[joint] < margin_high[joint]:
-        value = robot.q_min[joint] - beyond_rad
+        value = robot.dof_q_min[joint] - beyond_rad
     else:
-        value = robot.q_max[joint] + beyond_rad
+        value = robot.dof_q_max[joint] + beyond_rad
     q = _position_ik(robot, point, q_seed, {joint: value})
     if q is None:
         raise UnreachableError(

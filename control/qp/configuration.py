@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from predforce.errors import ConfigError
-from predforce.robots.registry import Robot
+from predforce.robots.arm import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 

@@ -30,6 +30,12 @@ QP of a plain intersection infeasible) may not move farther out, and a recovery 
 term, so that where the other joints cannot keep the tool on target while it moves, the
 tool's target wins and the contact force stays as it is.
 
+Position bounds act per velocity dof (``Robot.dof_q_min/dof_q_max``): a continuous joint
+(two configuration coordinates, one dof) has none, only its speed limit; its posture error
+is ``pin.difference(q_home, q)``. With finite ``Robot.a_max`` the box is also narrowed to
+``v_last +- a_max dt`` around the last cycle's solution (the position box wins where the two
+do not meet).
+
 The solver is created once per controller; OSQP is set up on the first cycle and only
 updated (warm started) afterwards.
 """
@@ -47,7 +53,7 @@ from predforce.control.qp.problem import QPProblem
 from predforce.control.qp.solvers import QPResult, make_solver
 from predforce.control.qp.tasks import DampingTask, FrameTask, PostureTask
 from predforce.errors import ConfigError, check_number
-from predforce.robots.registry import Robot
+from predforce.robots.arm import Robot
 
 
 def _array(value: object, shape: tuple[int, ...], field: str) -> np.ndarray:
@@ -109,9 +115,7 @@ class ArmController:
         solver_options: dict | None = None,
     ) -> None:
         if not isinstance(robot, Robot):
-            raise ConfigError("robot", robot, "must be a predforce.robots.registry.Robot")
-        if robot.nq != robot.nv:
-            raise ConfigError("robot", robot.name, "only models with nq == nv are supported")
+            raise ConfigError("robot", robot, "must be a predforce.robots.arm.Robot")
         self.robot = robot
         self.configuration = Configuration(robot)
         self.frame_task = FrameTask(position_weight, orientation_weight)
@@ -136,7 +140,20 @@ class ArmController:
         self._regularisation_eye = np.eye(n) * self._regularisation
         self._task_weights = self.frame_task.weights()[:, None]
         self._task_weights_position_only = self.frame_task.weights(with_orientation=False)[:, None]
-        self._q_limits = np.stack((robot.q_min, robot.q_max))
+        # Position limits per velocity dof: +-inf for a joint without (continuous joints).
+        self._vector_space = robot.nq == robot.nv
+        if robot.dof_q_min.shape == (n,):
+            self._q_limits = np.stack((robot.dof_q_min, robot.dof_q_max))
+            self._dof_index = np.maximum(robot.dof_q_index, 0)
+        elif self._vector_space:  # a Robot built by hand, without the per-dof arrays
+            self._q_limits = np.stack((robot.q_min, robot.q_max))
+            self._dof_index = np.arange(n)
+        else:
+            raise ConfigError("robot", robot.name, "nq != nv needs the per-dof limit arrays")
+        a_max = robot.a_max if robot.a_max.shape == (n,) else np.full(n, np.inf)
+        self._a_max = np.array(a_max, dtype=np.float64)
+        self._acceleration_limited = bool(np.isfinite(self._a_max).any())
+        self._v_last = np.zeros(n)
         v_max = self.velocity_limit.v_max
         self._recovery_speed = np.minimum(
             check_number("recovery_speed_rad_per_s", recovery_speed_rad_per_s, positive=True), v_max
@@ -199,7 +216,10 @@ class ArmController:
         WJ = J * weights
         H = J.T.dot(WJ)
         H += self._regularisation_eye
-        c = (q - self.q_home) * self._posture_scale
+        if self._vector_space:
+            c = (q - self.q_home) * self._posture_scale
+        else:  # continuous joints: the posture error lives in the tangent space (nv,)
+            c = pin.difference(self.robot.model, self.q_home, q) * self._posture_scale
         c -= twist.dot(WJ)
         # One finiteness check of c covers every input: a NaN or inf anywhere in q, the
         # target or the rotation propagates into the Jacobian or the twist, hence into c
@@ -207,7 +227,7 @@ class ArmController:
         if not math.isfinite(c @ c):
             self._raise_non_finite(q, p_target_world, rotation_target_world)
         # Both bounds at once: rows (lower, upper) = clip(g (q_lim - q) / dt, floor, ceiling).
-        bounds = self._q_limits - q
+        bounds = self._q_limits - (q if self._vector_space else q[self._dof_index])
         bounds *= self.configuration_limit.gain * inv_dt
         if bounds[0].max() > 0.0 or bounds[1].min() < 0.0:  # a joint outside its limits
             below, above = bounds[0] > 0.0, bounds[1] < 0.0
@@ -216,7 +236,17 @@ class ArmController:
             c -= self._recovery_weight * self._recovery_speed * (below.astype(float) - above)
         np.maximum(bounds, self._bounds_floor, out=bounds)
         np.minimum(bounds, self._bounds_ceiling, out=bounds)
+        if self._acceleration_limited:
+            self._limit_acceleration(bounds, dt_s)
         return QPProblem(H, c, bounds[0], bounds[1])
+
+    def _limit_acceleration(self, bounds: np.ndarray, dt_s: float) -> None:
+        """Narrow ``bounds`` (2, nv) to ``v_last +- a_max dt`` (in place), the position and
+        speed box first: where the two do not meet, the nearest edge of the box wins."""
+        reach = self._a_max * dt_s
+        lower = np.minimum(np.maximum(bounds[0], self._v_last - reach), bounds[1])
+        upper = np.maximum(np.minimum(bounds[1], self._v_last + reach), lower)
+        bounds[0], bounds[1] = lower, upper
 
     def step(
         self,
@@ -234,7 +264,10 @@ class ArmController:
             solve failed. Integrate with :meth:`integrate`.
         """
         problem = self.build_problem(q, p_target_world, rotation_target_world, dt_s)
-        return self.solver.solve_finite(problem)
+        result = self.solver.solve_finite(problem)
+        if self._acceleration_limited:
+            self._v_last = np.array(result.v, dtype=np.float64)
+        return result
 
     @staticmethod
     def _raise_non_finite(

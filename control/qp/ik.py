@@ -9,7 +9,7 @@ import pinocchio as pin
 
 from predforce.control.qp.controller import ArmController
 from predforce.errors import ConfigError, UnreachableError
-from predforce.robots.registry import Robot
+from predforce.robots.arm import Robot
 
 _IK_DT_S = 1.0
 """Pseudo time step of one IK iteration [s]: speeds below are then steps per iteration."""
@@ -82,7 +82,10 @@ def solve_ik(
         q0 = np.asarray(q_start, dtype=np.float64)
         if q0.shape != (robot.nq,) or not np.all(np.isfinite(q0)):
             raise ConfigError("q_start", q_start, f"must be a finite vector of length {robot.nq}")
-        starts.insert(0, np.clip(q0, robot.q_min, robot.q_max))
+        q0 = np.clip(q0, robot.q_min, robot.q_max)  # no bound on continuous joints (inf)
+        if robot.nq != robot.nv:  # (cos, sin) pairs of continuous joints back on the circle
+            q0 = pin.normalize(robot.model, q0)
+        starts.insert(0, q0)
     best = (math.inf, math.inf)
     for q in starts:
         for _ in range(max_iterations):

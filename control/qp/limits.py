@@ -8,6 +8,7 @@ from typing import NamedTuple
 import numpy as np
 
 from predforce.errors import ConfigError
+from predforce.robots.arm import UNLIMITED_POSITION
 
 
 class Bounds(NamedTuple):
@@ -37,9 +38,23 @@ class ConfigurationLimit:
         self.gain = float(gain)
 
     def bounds(self, q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, dt_s: float) -> Bounds:
-        """Velocity bounds at ``q`` for a cycle of ``dt_s`` [s]."""
+        """Velocity bounds at ``q`` for a cycle of ``dt_s`` [s].
+
+        All three arrays are per velocity dof (nv,): joint positions
+        (``Robot.dof_positions``) and limits (``Robot.dof_q_min/dof_q_max``). A joint
+        without a position limit (continuous, or a non-finite or huge limit) gets an
+        infinite bound, never NaN.
+        """
         scale = self.gain / dt_s
-        return Bounds((q_min - q) * scale, (q_max - q) * scale)
+        lower = np.where(_limited(q_min), q_min - q, -np.inf) * scale
+        upper = np.where(_limited(q_max), q_max - q, np.inf) * scale
+        return Bounds(lower, upper)
+
+
+def _limited(limit: np.ndarray) -> np.ndarray:
+    """Where a position limit is a real one: finite and below ``UNLIMITED_POSITION``."""
+    limit = np.asarray(limit, dtype=np.float64)
+    return np.isfinite(limit) & (np.abs(limit) < UNLIMITED_POSITION)
 
 
 class VelocityLimit:

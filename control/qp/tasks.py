@@ -49,7 +49,8 @@ class FrameTask:
 class PostureTask:
     """Pull the joints toward a reference posture (regularises redundancy).
 
-    For models with nq == nv and vector-space joints, as all registry arms. The pull acts
+    The posture error is ``q - q_ref`` for vector-space joints and
+    ``pin.difference(q_ref, q)`` (nv,) when the arm has continuous joints. The pull acts
     mainly in the null space of the frame task since ``w`` is small.
 
     Args:
