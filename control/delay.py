@@ -34,6 +34,14 @@ import pinocchio as pin
 from predforce.errors import ConfigError, check_in_range
 
 
+class SentCommand(NamedTuple):
+    """A command as sent up: its stamp (send time [s]), position [m] and orientation."""
+
+    stamp_s: float
+    p_cmd: np.ndarray
+    rotation_cmd: np.ndarray
+
+
 class Telemetry(NamedTuple):
     """What the robot sends down every cycle.
 
@@ -42,20 +50,27 @@ class Telemetry(NamedTuple):
         p_act: measured point of action Pt, world [m].
         rotation_act: measured grasp orientation, world (3x3).
         command_stamp_s: send time of the command in force when Pt was measured [s].
+        latched: the latch sensor saw a latch holding the structure.
+        at_end: the end-stop sensor saw the end of travel.
+        command: the arm's command in force then (echoed, so a ground station that did not
+            send it, with the generator on board, can pair Pt with it), or None.
+        force_n: the measured force the tool applied [N], or None.
+        torque_n_m: the measured torque the tool applied [N m], or None.
+        q: the joint positions then, or None.
+        qp_ok: the arm's last QP succeeded.
     """
 
     t_s: float
     p_act: np.ndarray
     rotation_act: np.ndarray
     command_stamp_s: float
-
-
-class SentCommand(NamedTuple):
-    """A command as sent up: its stamp (send time [s]), position [m] and orientation."""
-
-    stamp_s: float
-    p_cmd: np.ndarray
-    rotation_cmd: np.ndarray
+    latched: bool = False
+    at_end: bool = False
+    command: SentCommand | None = None
+    force_n: np.ndarray | None = None
+    torque_n_m: np.ndarray | None = None
+    q: np.ndarray | None = None
+    qp_ok: bool = True
 
 
 class CommandHistory:

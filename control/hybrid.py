@@ -28,6 +28,7 @@ from predforce.control.supervisor import (
     SafetySupervisor,
     SupervisorInput,
     event_records,
+    reaction_target,
 )
 from predforce.control.switch import CommandSwitch, Source, SwitchInput, SwitchState
 
@@ -127,12 +128,11 @@ class HybridCommander:
             self.notify(switch.source, switch.state)
         if switch.state == SwitchState.END and self._end_since_s is None:
             self._end_since_s = t_s
-        if action == Action.RELAX:
-            self.weight = 1.0
-            return CommandTarget(view.p_act, view.rotation_act, auto.tangent, auto.tangent_valid)
         if action != Action.NONE:
             self.weight = 1.0
-            return CommandTarget(p_sent, rotation_sent, auto.tangent, auto.tangent_valid)
+            held = (p_sent, rotation_sent)
+            p, rotation = reaction_target(action, held, (view.p_act, view.rotation_act), held)
+            return CommandTarget(p, rotation, auto.tangent, auto.tangent_valid)
         p_target, rotation_target, self.weight = switch.target(
             t_s,
             p_sent,

@@ -278,3 +278,23 @@ class SafetySupervisor:
         else:
             self.action = Action.NONE
         return self.action, new
+
+
+def reaction_target(
+    action: Action,
+    held: tuple[np.ndarray, np.ndarray],
+    measured: tuple[np.ndarray, np.ndarray],
+    wanted: tuple[np.ndarray, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the command goes under ``action``, as a (position, orientation) target.
+
+    RELAX aims at the measured Pt and grasp orientation (zero force and torque); HOLD and
+    STOP keep the command where it is; NONE lets the command source's target through. The
+    caller rate-limits the way there, so a reaction never jumps the command. This is the
+    one place the reaction is written: the on-board loop and the hybrid switch both use it.
+    """
+    if action == Action.NONE:
+        return wanted
+    if action == Action.RELAX:
+        return measured
+    return held

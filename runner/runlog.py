@@ -68,6 +68,28 @@ def log_columns(nq: int) -> tuple[str, ...]:
     )
 
 
+class RowSlots:
+    """Where each numeric column sits in a log row (every column but ``mode``), by name, so
+    that writers and readers never count offsets."""
+
+    def __init__(self, columns: tuple[str, ...]) -> None:
+        numeric = [name for name in columns if name != "mode"]
+        self._index = {name: i for i, name in enumerate(numeric)}
+
+    def __getitem__(self, name: str) -> int:
+        """The row index of column ``name``."""
+        return self._index[name]
+
+    def span(self, first: str, last: str) -> slice:
+        """The row slice from column ``first`` to column ``last``, both included."""
+        return slice(self._index[first], self._index[last] + 1)
+
+    def vector(self, prefix: str) -> slice:
+        """The slice of the 3-vector ``prefix_x, prefix_y, prefix_z`` (``f``: fx, fy, fz)."""
+        sep = "" if prefix == "f" else "_"
+        return self.span(f"{prefix}{sep}x", f"{prefix}{sep}z")
+
+
 TIME_CHECK_EVERY = 32
 """Rows between looks at the clock for the time-based flush (keeps the loop cheap)."""
 
@@ -100,6 +122,7 @@ class RunLog:
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.columns = log_columns(nq)
+        self.slots = RowSlots(self.columns)
         self._numeric_width = len(self.columns) - 1
         self._data = np.empty((capacity, self._numeric_width))
         self._modes: list[str] = []

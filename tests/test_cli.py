@@ -15,7 +15,7 @@ from predforce.metrics import METRIC_KEYS, compute_metrics
 from predforce.robots.arm import load_robot
 from predforce.runlog import BASE_COLUMNS, read_log_csv
 from predforce.scenario import load_scenario
-from predforce.simulation import build_paths
+from predforce.build import build_paths
 
 REPO = Path(__file__).resolve().parents[1]
 POLYLINE = REPO / "experiments" / "scenarios" / "polyline-arc.yaml"

@@ -15,7 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import predforce.simulation as simulation
+import predforce.build as build
 from predforce.control.measurement_guard import MeasurementGuard
 from predforce.errors import ConfigError, UnreachableError
 from predforce.invariants import check_invariants
@@ -264,7 +264,7 @@ def test_an_unreachable_faulty_start_is_a_config_error(monkeypatch: pytest.Monke
     def unreachable(*args: object) -> None:
         raise UnreachableError("panda cannot reach it with joint 3 held")
 
-    monkeypatch.setattr(simulation, "outside_limits_start", unreachable)
+    monkeypatch.setattr(build, "outside_limits_start", unreachable)
     with pytest.raises(ConfigError, match=r"out of reach .* joint 3 held"):
         simulate(BASE.with_overrides(faults={"start": "outside-limits"}))
 

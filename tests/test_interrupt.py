@@ -28,7 +28,8 @@ from predforce.metrics import METRIC_KEYS
 from predforce.run_record import RunRecord
 from predforce.runlog import RunLog, log_columns, read_log_csv
 from predforce.scenario import load_scenario, scenario_from_dict, scenario_to_dict
-from predforce.simulation import build_paths, simulate
+from predforce.build import build_paths
+from predforce.simulation import simulate
 
 WAIT_S = 60.0
 """Bound of every wait on the subprocess [s]."""

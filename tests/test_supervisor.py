@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import predforce.simulation as simulation
+import predforce.build as build
 from predforce.control.assist import StationView
 from predforce.control.devices.base import Buttons, DeviceInput
 from predforce.control.qp import ArmController
@@ -140,7 +140,7 @@ def _scenario(**overrides: object):
 
 
 def _tangent0(scenario) -> np.ndarray:
-    setup = simulation._setup(scenario)
+    setup = build.setup_run(scenario)
     return setup.nominal_path.tangent(0.0)
 
 
@@ -167,7 +167,7 @@ def test_jammed_truss_force_spike_relaxes_and_hands_over_to_manual() -> None:
 
 
 def test_frozen_measurement_stream_holds_the_command(monkeypatch) -> None:
-    class FrozenDownlink(simulation.Link):
+    class FrozenDownlink(build.Link):
         created = 0
 
         def __init__(self, *args, **kwargs) -> None:
@@ -183,7 +183,7 @@ def test_frozen_measurement_stream_holds_the_command(monkeypatch) -> None:
             self.held = item
             return item
 
-    monkeypatch.setattr(simulation, "Link", FrozenDownlink)
+    monkeypatch.setattr(build, "Link", FrozenDownlink)
     scenario = _scenario()
     result = simulate(scenario, source=_Pusher(_tangent0(scenario), 0.0))
     rows = _event_rows(result, "stale_measurement")

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from predforce.scenario import Scenario, scenario_from_dict, scenario_to_dict
-from predforce.simulation import CycleState
+from predforce.viz.cycle_state import CycleState
 from predforce.viz.server import DEFAULT_HOST, MeshcatServer
 
 MAX_RATE_HZ = 30.0

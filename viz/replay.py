@@ -21,7 +21,7 @@ from meshcat.servers.zmqserver import VIEWER_ROOT, create_command
 from predforce.errors import ConfigError
 from predforce.runlog import read_log_csv
 from predforce.scenario import scenario_from_dict
-from predforce.simulation import CycleState
+from predforce.viz.cycle_state import CycleState
 from predforce.viz.scene import Scene
 
 REPLAY_FPS = 30

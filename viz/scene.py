@@ -20,10 +20,11 @@ import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
+from predforce.build import build_paths, robot_base_pose
 from predforce.robots.arm import Robot, load_robot
 from predforce.robots.paths import ConstraintPath
 from predforce.scenario import Scenario
-from predforce.simulation import CycleState, build_paths, robot_base_pose
+from predforce.viz.cycle_state import CycleState
 from predforce.viz.overlay import OverlayPanel, assist_marks
 from predforce.viz.shapes import (
     OKABE_ITO,

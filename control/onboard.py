@@ -1,0 +1,297 @@
+"""The on-board loop: what runs next to the arm, every control cycle.
+
+Stages, in order (each written once, here):
+
+1. **measurement guard**: reject a sample that is malformed, non-finite, out of range,
+   late, repeated, frozen or a jump; the stream turns *stale* when nothing fresh arrives;
+2. **point filter**: an alpha-beta filter smooths the accepted Pt;
+3. **command source** (when the generator is placed on board): the predictive-force
+   generator aims from the filtered Pt; a stale stream holds the command;
+4. **rate limit**: the arm's command moves toward the received (or on-board) command by at
+   most the rate limit per cycle, so a lossy uplink cannot make it jump;
+5. **supervisor** (optional): force, torque, joint margin, QP outcome and the stop button
+   are checked; RELAX goes to zero force, HOLD and STOP keep the command (rate-limited);
+6. **joint-velocity QP**: the joint velocities that move the tool toward the command.
+
+A user loop calls :meth:`OnboardLoop.step` with the joints and the sensor sample and
+applies the returned joint velocities. When a ground station computes the command, the
+cycle is split in two: :meth:`OnboardLoop.sense` (stages 1-2, the telemetry to send down)
+and :meth:`OnboardLoop.act` (stages 3-6, with the command that came up).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from predforce.control.delay import SentCommand, Telemetry
+from predforce.control.filtering import PointFilter
+from predforce.control.measurement_guard import MeasurementGuard
+from predforce.control.modes import CommandGenerator, CommandTarget, Measurement
+from predforce.control.qp import ArmController
+from predforce.control.rule import RateLimit, step_toward, turn_toward
+from predforce.control.supervisor import (
+    CAUSES,
+    Action,
+    SafetySupervisor,
+    SupervisorInput,
+    reaction_target,
+)
+from predforce.errors import ConfigError
+
+
+class SensorSample(NamedTuple):
+    """What the arm's sensors report in one cycle.
+
+    Attributes:
+        t_s: the time the sample was taken [s].
+        p_act: measured point of action Pt, world frame (3,) [m].
+        rotation_act: measured grasp orientation, world frame (3x3).
+        force_n: measured force the tool applies to the object, world frame (3,) [N].
+        torque_n_m: measured torque the tool applies, world frame (3,) [N m].
+        latched: the latch sensor reports a latch holding the structure.
+        at_end: the end-stop sensor reports the end of travel.
+    """
+
+    t_s: float
+    p_act: np.ndarray
+    rotation_act: np.ndarray
+    force_n: np.ndarray
+    torque_n_m: np.ndarray
+    latched: bool = False
+    at_end: bool = False
+
+
+class OnboardOutput(NamedTuple):
+    """What one on-board cycle produced.
+
+    Attributes:
+        v: joint velocities to apply over the cycle (nv,) [rad/s].
+        p_cmd: the arm's command position after rate limit and supervisor (3,) [m].
+        rotation_cmd: the arm's command orientation (3x3).
+        target: the command source's target this cycle (on board), else the last one.
+        action: the supervisor's action (``Action.NONE`` without a supervisor).
+        event_code: the supervisor trigger that began this cycle (0: none, else
+            ``CAUSES.index(cause) + 1``).
+        reason: that trigger's description ("" when none).
+        qp_ok: the QP succeeded (``v`` is zero when it failed).
+        stale_hold: the on-board source held its command for a stale measurement.
+    """
+
+    v: np.ndarray
+    p_cmd: np.ndarray
+    rotation_cmd: np.ndarray
+    target: CommandTarget
+    action: Action
+    event_code: int
+    reason: str
+    qp_ok: bool
+    stale_hold: bool
+
+
+class SenseResult(NamedTuple):
+    """The guard's verdict on one sample and, if accepted, the telemetry to send down."""
+
+    rejected: str | None
+    telemetry: Telemetry | None
+
+
+class OnboardLoop:
+    """The per-cycle controller next to the arm (see the module doc).
+
+    Args:
+        arm: the joint-velocity QP on the arm's model.
+        rate: the command's rate limit.
+        dt_s: the control period [s].
+        guard: the measurement guard of the Pt stream.
+        point_filter: the filter of the accepted Pt.
+        generator: the command source placed on board, or None when the command comes up
+            the link from a ground station.
+        supervisor: the arm-side safety supervisor, or None (unsupervised).
+        initial_tangent: the tangent reported before the generator's first target (3,).
+    """
+
+    def __init__(
+        self,
+        arm: ArmController,
+        rate: RateLimit,
+        dt_s: float,
+        guard: MeasurementGuard,
+        point_filter: PointFilter,
+        generator: CommandGenerator | None = None,
+        supervisor: SafetySupervisor | None = None,
+        initial_tangent: np.ndarray | None = None,
+    ) -> None:
+        self.arm = arm
+        self.dt_s = dt_s
+        self.max_step_m = rate.max_step_m(dt_s)
+        self.max_turn_rad = rate.max_turn_rad(dt_s)
+        self.guard = guard
+        self.point_filter = point_filter
+        self.generator = generator
+        self.supervisor = supervisor
+        self.initial_tangent = (
+            np.array([1.0, 0.0, 0.0]) if initial_tangent is None else np.array(initial_tangent)
+        )
+        self.stale_cycles = 0
+        self.qp_failures = 0
+        self.events: list[str] = []
+        """Changes of the stale state of the on-board source, as text lines."""
+        self._was_stale = False
+        self._ready = False
+
+    def reset(
+        self,
+        q: np.ndarray,
+        grasp_point: np.ndarray | None = None,
+        grasp_rotation: np.ndarray | None = None,
+    ) -> None:
+        """Start from joints ``q`` holding the object at the grasp pose (default: the tool
+        pose at ``q``), at zero force: the command is the tool pose, the guard is anchored
+        at the grasp point so a first outlier is caught."""
+        robot = self.arm.robot
+        q = np.asarray(q, dtype=float)
+        if q.shape != (robot.nq,) or not np.all(np.isfinite(q)):
+            raise ConfigError("q", q, f"must be a finite vector of length {robot.nq}")
+        data = robot.model.createData()
+        pin.framesForwardKinematics(robot.model, data, q)
+        tool = data.oMf[robot.tool_frame_id]
+        p_tool, rotation_tool = tool.translation.copy(), tool.rotation.copy()
+        point = p_tool if grasp_point is None else np.array(grasp_point, dtype=float)
+        rotation = rotation_tool if grasp_rotation is None else np.array(grasp_rotation, float)
+        self._p_sent, self._rotation_sent = p_tool.copy(), rotation_tool.copy()
+        self._p_arm, self._rotation_arm = p_tool.copy(), rotation_tool.copy()
+        self._measured = Measurement(0.0, point, rotation)
+        self._target = CommandTarget(p_tool, rotation_tool, self.initial_tangent, False)
+        self._force, self._torque = np.zeros(3), np.zeros(3)
+        self._qp_ok = True
+        self._command = SentCommand(-self.dt_s, p_tool.copy(), rotation_tool.copy())
+        self.guard.anchor(-self.dt_s, point)
+        self.stale_cycles = self.qp_failures = 0
+        self.events = []
+        self._was_stale = False
+        self._ready = True
+
+    @property
+    def measured(self) -> Measurement:
+        """The newest accepted, filtered measurement (time, Pt, grasp orientation)."""
+        return self._measured
+
+    def sense(self, sample: SensorSample, q: np.ndarray | None = None) -> SenseResult:
+        """Stages 1-2: guard and filter the sample; returns the verdict and the telemetry
+        (with the command in force, the force, torque and joints ``q``, for the ground)."""
+        if not self._ready:
+            raise ConfigError("OnboardLoop", "not reset", "call reset(q) before the first cycle")
+        self._force, self._torque = sample.force_n, sample.torque_n_m
+        rejected = self.guard.check(sample.t_s, sample.p_act)
+        if rejected is not None:
+            return SenseResult(rejected, None)
+        p_meas = self.point_filter.update(sample.p_act)
+        self._measured = Measurement(sample.t_s, p_meas, sample.rotation_act)
+        return SenseResult(None, self.telemetry(sample, p_meas, q))
+
+    def telemetry(
+        self, sample: SensorSample, p_meas: np.ndarray, q: np.ndarray | None = None
+    ) -> Telemetry:
+        """The telemetry of a sample whose (filtered) Pt is ``p_meas``."""
+        return Telemetry(
+            sample.t_s,
+            p_meas,
+            sample.rotation_act,
+            self._command.stamp_s,
+            sample.latched,
+            sample.at_end,
+            self._command,
+            sample.force_n,
+            sample.torque_n_m,
+            q,
+            self._qp_ok,
+        )
+
+    def act(
+        self,
+        t_s: float,
+        q: np.ndarray,
+        command: SentCommand | None = None,
+        emergency_stop: bool = False,
+    ) -> OnboardOutput:
+        """Stages 3-6: the arm's command and the joint velocities for this cycle.
+
+        Args:
+            t_s: the current time [s].
+            q: the measured joint positions (nq,).
+            command: the command that came up the link (None: the on-board generator's).
+            emergency_stop: the stop button is pressed.
+        """
+        stale_hold = False
+        if command is None:
+            command, stale_hold = self._onboard_command(t_s)
+        self._command = command
+        p_arm, rotation_arm = self._p_arm, self._rotation_arm
+        action, event_code, reason = Action.NONE, 0, ""
+        if self.supervisor is not None:
+            check = SupervisorInput(
+                t_s, self._force, self._torque, q, self._qp_ok, t_s, False, True, emergency_stop
+            )
+            action, events = self.supervisor.check(check)
+            if events:
+                event_code, reason = CAUSES.index(events[0].cause) + 1, events[0].detail
+        p_goal, rotation_goal = reaction_target(
+            action,
+            (p_arm, rotation_arm),
+            (self._measured.p_act, self._measured.rotation_act),
+            (command.p_cmd, command.rotation_cmd),
+        )
+        self._p_arm = step_toward(p_arm, p_goal, self.max_step_m)
+        self._rotation_arm = turn_toward(rotation_arm, rotation_goal, self.max_turn_rad)
+        result = self.arm.step(q, self._p_arm, self._rotation_arm, self.dt_s)
+        self._qp_ok = result.success
+        if not result.success:
+            self.qp_failures += 1
+        return OnboardOutput(
+            result.v,
+            self._p_arm,
+            self._rotation_arm,
+            self._target,
+            action,
+            event_code,
+            reason,
+            result.success,
+            stale_hold,
+        )
+
+    def step(
+        self, t_s: float, q: np.ndarray, sample: SensorSample, emergency_stop: bool = False
+    ) -> OnboardOutput:
+        """One whole cycle with the generator on board: sense, then act."""
+        if self.generator is None:
+            raise ConfigError(
+                "generator", None, "step() needs an on-board generator; use sense() and act()"
+            )
+        self.sense(sample, q)
+        return self.act(t_s, q, None, emergency_stop)
+
+    def _onboard_command(self, t_s: float) -> tuple[SentCommand, bool]:
+        """The on-board generator's command: held while the measurement is stale."""
+        if self.generator is None:
+            raise ConfigError("command", None, "no command came up and no generator on board")
+        stale = self.guard.stale(t_s)
+        if stale != self._was_stale:
+            self._was_stale = stale
+            state = "measurement stale: command held" if stale else "measurement back"
+            self.events.append(f"t={t_s:.3f} s: {state}")
+        target = self._target
+        if stale:
+            self._target = CommandTarget(
+                self._p_sent, self._rotation_sent, target.tangent, False
+            )
+            self.stale_cycles += 1
+        else:
+            self._target = self.generator.target(self._measured)
+        self._p_sent = step_toward(self._p_sent, self._target.p_target, self.max_step_m)
+        self._rotation_sent = turn_toward(
+            self._rotation_sent, self._target.rotation_target, self.max_turn_rad
+        )
+        return SentCommand(t_s, self._p_sent, self._rotation_sent), stale
