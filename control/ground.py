@@ -128,10 +128,10 @@ class GroundStation:
 
     def step(self, t_s: float, telemetry: Telemetry) -> GroundOutput:
         """One ground cycle on the telemetry held at ``t_s``."""
-        echoed = telemetry.command
-        if not self.sends_commands and echoed is not None:
-            if echoed.stamp_s > self.history.latest.stamp_s:  # the on-board source's command
-                self.history.append(echoed)
+        echoed = telemetry.command  # the on-board source's command, when it is on board
+        newer = echoed is not None and echoed.stamp_s > self.history.latest.stamp_s
+        if newer and not self.sends_commands:
+            self.history.append(echoed)  # type: ignore[arg-type]
         stale = self._watch(t_s, telemetry)
         refreshed = self._cycle % self.cue_every == 0
         self._cycle += 1

@@ -29,7 +29,12 @@ import pinocchio as pin
 from predforce.control.delay import SentCommand, Telemetry
 from predforce.control.filtering import PointFilter
 from predforce.control.measurement_guard import MeasurementGuard
-from predforce.control.modes import CommandGenerator, CommandTarget, Measurement
+from predforce.control.modes import (
+    CommandGenerator,
+    CommandTarget,
+    Measurement,
+    PredictiveForceGenerator,
+)
 from predforce.control.qp import ArmController
 from predforce.control.rule import RateLimit, step_toward, turn_toward
 from predforce.control.supervisor import (
@@ -38,8 +43,19 @@ from predforce.control.supervisor import (
     SafetySupervisor,
     SupervisorInput,
     reaction_target,
+    supervisor_limits,
 )
+from predforce.control.tangent import make_estimator
 from predforce.errors import ConfigError
+from predforce.robots.arm import Robot
+
+DEFAULT_GATE_M = 0.005
+"""The guard's jump tolerance at zero elapsed time without noise [m]."""
+GATE_NOISE_SIGMAS = 8.5
+"""Jump gate allowance per noise sigma: the difference of two noisy samples has sigma
+sqrt(2) per axis, so 8.5 sigmas are 6 of its sigmas (chi with 3 degrees of freedom)."""
+FROZEN_AFTER_SAMPLES = 10
+"""A noisy sensor repeating a bit-identical point this many times is taken as frozen."""
 
 
 class SensorSample(NamedTuple):
@@ -295,3 +311,61 @@ class OnboardLoop:
             self._rotation_sent, self._target.rotation_target, self.max_turn_rad
         )
         return SentCommand(t_s, self._p_sent, self._rotation_sent), stale
+
+
+def predictive_force_loop(
+    robot: Robot,
+    *,
+    target_force_n: float,
+    stiffness_n_per_m: float,
+    initial_tangent: np.ndarray,
+    dt_s: float = 0.001,
+    estimator: str = "circle",
+    noise_m: float = 0.0,
+    max_command_speed_m_per_s: float = 0.25,
+    max_command_rate_rad_per_s: float = 1.0,
+    supervisor_profile: str | None = "lab-arm",
+    solver: str = "osqp",
+) -> OnboardLoop:
+    """An on-board loop running the predictive-force rule on ``robot``, with defaults.
+
+    Args:
+        robot: the arm (``predforce.robots.arm.load_robot`` of a name, URDF or mapping).
+        target_force_n: ``|Fd|``, the force wanted along the path [N].
+        stiffness_n_per_m: ``fp`` of the arm's force control [N/m].
+        initial_tangent: the direction to push before the path is known (3,).
+        dt_s: the control period [s].
+        estimator: the tangent estimator (``circle``, ``window``, ``displacement``).
+        noise_m: the sensor's noise (standard deviation per axis) [m]; widens the guard.
+        max_command_speed_m_per_s, max_command_rate_rad_per_s: the command's rate limit.
+        supervisor_profile: the supervisor's limits (``lab-arm``, ``space-truss``), or None
+            for none.
+        solver: the QP back-end (``osqp``, ``daqp``, ``quadprog``).
+    """
+    tangent = np.asarray(initial_tangent, dtype=float)
+    if tangent.shape != (3,) or not np.all(np.isfinite(tangent)) or not np.any(tangent):
+        raise ConfigError("initial_tangent", initial_tangent, "must be a finite non-zero 3-vector")
+    tangent = tangent / np.linalg.norm(tangent)
+    limits = None if supervisor_profile is None else supervisor_limits(supervisor_profile)
+    generator = PredictiveForceGenerator(
+        make_estimator(estimator, initial_tangent=tangent, noise_m=noise_m),
+        target_force_n,
+        stiffness_n_per_m,
+        lead_s=0.0,
+        dt_s=dt_s,
+    )
+    guard = MeasurementGuard(
+        gate_m=DEFAULT_GATE_M + GATE_NOISE_SIGMAS * noise_m,
+        stale_timeout_s=0.05 if limits is None else limits.stale_timeout_s,
+        frozen_after=FROZEN_AFTER_SAMPLES if noise_m > 0 else 0,
+    )
+    return OnboardLoop(
+        ArmController(robot, solver=solver),
+        RateLimit(max_command_speed_m_per_s, max_command_rate_rad_per_s),
+        dt_s,
+        guard,
+        PointFilter(dt_s, noise_m),
+        generator=generator,
+        supervisor=None if limits is None else SafetySupervisor(limits, robot.q_min, robot.q_max),
+        initial_tangent=tangent,
+    )

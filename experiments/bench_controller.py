@@ -71,21 +71,12 @@ import numpy as np
 import pinocchio as pin
 from tqdm import tqdm
 
-from predforce.control.modes import Measurement
+from predforce.build import build_onboard, build_world, robot_base_pose, setup_run
 from predforce.control.qp import ArmController
-from predforce.control.rule import RateLimit, step_toward, turn_toward
 from predforce.errors import PredforceError
 from predforce.robots.arm import ROBOT_NAMES, load_robot
 from predforce.scenario import Scenario, load_scenario
-
-# The closed loop's own helpers, so the timed cycle is the one simulate() runs.
-from predforce.simulation import (
-    _generator,
-    _setup,
-    build_plant,
-    robot_base_pose,
-    simulate,
-)
+from predforce.simulation import simulate
 
 try:
     import pink
@@ -110,11 +101,12 @@ _MEMORY_CHILD = """
 import resource, sys, tempfile
 from pathlib import Path
 from predforce.scenario import load_scenario
-from predforce.simulation import _setup, simulate
+from predforce.build import setup_run
+from predforce.simulation import simulate
 scenario = load_scenario(sys.argv[1]).with_overrides(
     robot=sys.argv[2], duration_s=float(sys.argv[3]), stop_on_completion=False
 )
-_setup(scenario)
+setup_run(scenario)
 before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 with tempfile.TemporaryDirectory() as folder:
     result = simulate(scenario, out_dir=Path(folder))
@@ -233,88 +225,71 @@ class LoopRun:
 def run_closed_loop(
     scenario: Scenario, solver: str, cycles: int, record: bool = False, breakdown: bool = False
 ) -> LoopRun:
-    """Drive the closed loop of ``simulate`` for ``cycles`` cycles and time its controller part.
+    """Drive the public on-board loop in the kinematic world for ``cycles`` cycles and time it.
 
-    Timed per cycle: ``generator.target`` + ``step_toward`` + ``turn_toward`` +
-    ``controller.step`` + ``pin.integrate``. With ``breakdown`` the estimator update, the
-    kinematics and the QP solve are also timed separately through wrappers.
+    Timed per cycle: :meth:`OnboardLoop.step` (measurement guard, point filter, the
+    predictive-force generator, rate limit, supervisor, QP), as a user's loop calls it, plus
+    the ``pin.integrate`` that applies its joint velocities. The world (sensor, grasp
+    spring, truss) runs outside the timer. With ``breakdown`` the estimator, orientation
+    follower, kinematics and QP solve are also timed separately through wrappers.
     """
-    setup = _setup(scenario)
-    robot = setup.robot
-    dt_s = scenario.dt_s
-    rng = np.random.default_rng(scenario.seed)
-    generator = _generator(scenario, setup)
-    controller = ArmController(robot, solver=solver)
-    plant = build_plant(scenario, setup.true_path)
-    rate = RateLimit(scenario.max_command_speed_m_per_s, scenario.max_command_rate_rad_per_s)
-    max_step_m, max_turn_rad = rate.max_step_m(dt_s), rate.max_turn_rad(dt_s)
     if scenario.delay_s != 0.0:
         raise PredforceError("the benchmark times the controller without link delay")
-    model, data = robot.model, robot.model.createData()
-    q = setup.q_start.copy()
-    pin.framesForwardKinematics(model, data, q)
-    p_sent = data.oMf[robot.tool_frame_id].translation.copy()
-    rotation_sent = data.oMf[robot.tool_frame_id].rotation.copy()
-    stiffness = scenario.stiffness_n_per_m
-    k_rot = scenario.rotational_stiffness_n_m_per_rad
-    noise_m = scenario.measurement_noise_m
-
+    scenario = scenario.with_overrides(generator_placement="onboard")
+    setup = setup_run(scenario)
+    robot = setup.robot
+    dt_s = scenario.dt_s
+    world = build_world(scenario, setup)
+    onboard = build_onboard(scenario.with_overrides(solver=solver), setup)
+    onboard.reset(setup.q_start, world.state.point, world.grasp_rotation_now())
+    generator = onboard.generator
+    assert generator is not None
+    controller = onboard.arm
     watches: dict[str, _Stopwatch] = {}
     if breakdown:
         # Instance-level wrappers (the classes are untouched); each adds ~0.2 us.
-        watches["estimator"] = _Stopwatch(generator.estimator.update)
-        generator.estimator.update = watches["estimator"]
-        watches["predict"] = _Stopwatch(generator.estimator.predict)
-        generator.estimator.predict = watches["predict"]
-        orientation = generator.orientation
-        watches["orientation_update"] = _Stopwatch(orientation.update)
-        orientation.update = watches["orientation_update"]
-        watches["orientation_predict"] = _Stopwatch(orientation.predict)
-        orientation.predict = watches["orientation_predict"]
-        watches["kinematics"] = _Stopwatch(controller.configuration._update_unchecked)
-        controller.configuration._update_unchecked = watches["kinematics"]
-        watches["solve"] = _Stopwatch(controller.solver.solve_finite)
-        controller.solver.solve_finite = watches["solve"]
+        for name, owner, attribute in (
+            ("estimator", generator.estimator, "update"),
+            ("predict", generator.estimator, "predict"),
+            ("orientation_update", generator.orientation, "update"),
+            ("orientation_predict", generator.orientation, "predict"),
+            ("kinematics", controller.configuration, "_update_unchecked"),
+            ("solve", controller.solver, "solve_finite"),
+            ("arm_step", controller, "step"),
+        ):
+            watches[name] = _Stopwatch(getattr(owner, attribute))
+            setattr(owner, attribute, watches[name])
     parts: dict[str, list[int]] = {
         name: []
         for name in (
             "estimator",
             "predict",
             "orientation",
-            "rule",
+            "guard, filter, rule, rate limits, supervisor",
             "kinematics",
             "build",
             "solve",
             "integrate",
         )
     }
-
     cycle_ns = np.empty(cycles, dtype=np.int64)
     targets: list[tuple[np.ndarray, np.ndarray]] = []
     tool_positions = np.empty((cycles, 3)) if record else None
     q_log = np.empty((cycles, robot.nq)) if record else None
     qp_failures = 0
     clock = time.perf_counter_ns
+    model = robot.model
     for k in tqdm(range(cycles), desc=f"{robot.name} {solver}", leave=False, mininterval=0.5):
         t_s = k * dt_s
-        state = plant.state
-        p_act = state.point
-        rotation_grasp = state.rotation @ setup.grasp_rotation0
-        p_meas = p_act + rng.normal(0.0, noise_m, 3) if noise_m > 0 else p_act
-        measurement = Measurement(t_s, p_meas, rotation_grasp)
+        sample = world.measure(t_s)
+        q = world.q
         t0 = clock()
-        target = generator.target(measurement)
-        p_sent = step_toward(p_sent, target.p_target, max_step_m)
-        rotation_sent = turn_toward(rotation_sent, target.rotation_target, max_turn_rad)
+        out = onboard.step(t_s, q, sample)
         t1 = clock()
-        p_received, rotation_received = p_sent, rotation_sent
+        q_next = pin.integrate(model, q, out.v * dt_s)
         t2 = clock()
-        result = controller.step(q, p_received, rotation_received, dt_s)
-        t3 = clock()
-        q = pin.integrate(model, q, result.v * dt_s)
-        t4 = clock()
-        cycle_ns[k] = (t1 - t0) + (t4 - t2)
-        if not result.success:
+        cycle_ns[k] = t2 - t0
+        if not out.qp_ok:
             qp_failures += 1
         if breakdown:
             estimator_ns = watches["estimator"].take()
@@ -324,24 +299,22 @@ def run_closed_loop(
             )
             kinematics_ns = watches["kinematics"].take()
             solve_ns = watches["solve"].take()
+            arm_ns = watches["arm_step"].take()
             parts["estimator"].append(estimator_ns)
             parts["predict"].append(predict_ns)
             parts["orientation"].append(orientation_ns)
-            parts["rule"].append(t1 - t0 - estimator_ns - predict_ns - orientation_ns)
             parts["kinematics"].append(kinematics_ns)
-            parts["build"].append(t3 - t2 - kinematics_ns - solve_ns)
+            parts["build"].append(arm_ns - kinematics_ns - solve_ns)
             parts["solve"].append(solve_ns)
-            parts["integrate"].append(t4 - t3)
-        pin.framesForwardKinematics(model, data, q)
-        tool = data.oMf[robot.tool_frame_id]
-        p_cmd = tool.translation
+            rest = t1 - t0 - estimator_ns - predict_ns - orientation_ns - arm_ns
+            parts["guard, filter, rule, rate limits, supervisor"].append(rest)
+            parts["integrate"].append(t2 - t1)
+        world.step(out.v, dt_s)  # integrates again, outside the timer (the world's arm)
         if record:
-            targets.append((np.array(p_received), np.array(rotation_received)))
-            tool_positions[k] = p_cmd
-            q_log[k] = q
-        force = stiffness * (p_cmd - p_act)
-        torque = k_rot * pin.log3(tool.rotation @ rotation_grasp.T)
-        plant.step(force, torque, dt_s)
+            targets.append((np.array(out.p_cmd), np.array(out.rotation_cmd)))
+            tool_positions[k] = world.p_tool
+            q_log[k] = q_next
+        world.advance(dt_s)
     return LoopRun(
         cycle_ns=cycle_ns,
         qp_failures=qp_failures,
@@ -556,7 +529,9 @@ def breakdown_table(robot: str, parts_ns: dict[str, np.ndarray]) -> list[str]:
         "estimator": "tangent estimator update",
         "predict": "tangent estimator predict (lead ahead)",
         "orientation": "orientation follower (update + predict)",
-        "rule": "rest of rule (velocity, Pd, rate limits)",
+        "guard, filter, rule, rate limits, supervisor": (
+            "guard, filter, rest of rule, rate limits, supervisor"
+        ),
         "kinematics": "kinematics (joint Jacobians, tool placement, tool Jacobian)",
         "build": "QP build (twist, H, c, bounds, checks)",
         "solve": "QP solve (OSQP update + solve + clip)",

@@ -27,7 +27,7 @@ from predforce.control.modes import (
     PredictiveForceGenerator,
 )
 from predforce.control.modes.manual import RateControl
-from predforce.control.onboard import OnboardLoop
+from predforce.control.onboard import FROZEN_AFTER_SAMPLES, GATE_NOISE_SIGMAS, OnboardLoop
 from predforce.control.qp import ArmController, solve_ik
 from predforce.control.rule import RateLimit
 from predforce.control.supervisor import SafetySupervisor, SupervisorLimits, supervisor_limits
@@ -57,11 +57,6 @@ REACH_CHECK_SPACING_M = 0.02
 """The reach check solves the IK at >= REACH_CHECK_SAMPLES points, at most this far apart."""
 TORQUE_TOLERANCE_ARM_M = 0.1
 """Torque tolerance of the assist = force tolerance times this lever arm [m]."""
-GATE_NOISE_SIGMAS = 8.5
-"""Jump gate allowance per noise sigma: the difference of two noisy samples has sigma
-sqrt(2) per axis, so 8.5 sigmas are 6 of its sigmas (chi with 3 degrees of freedom)."""
-FROZEN_AFTER_SAMPLES = 10
-"""A noisy sensor repeating a bit-identical point this many times is taken as frozen."""
 
 
 @dataclass

@@ -24,7 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -173,8 +173,8 @@ def _run_cycles(
     world, onboard, ground = loop.world, loop.onboard, loop.ground
     commander = ground.commander
     row = np.empty(len(log.columns) - 1)
-    slots = log.slots
-    row[slots["switch_state"] :] = 0.0
+    plan = _RowPlan.of(log.slots, setup.robot.nq)
+    row[plan.hybrid.start :] = 0.0
     end_s_m = 0.99 * setup.true_path.length_m
     pace = ground.source is not None and ground.source.live
     loop_start = time.perf_counter()
@@ -196,9 +196,9 @@ def _run_cycles(
         stop = g.reading is not None and g.reading.buttons.stop
         out = onboard.act(t_s, world.q, command, emergency_stop=stop)
         world.step(out.v, dt_s)
-        _fill_row(row, slots, t_s, world, onboard, g, out, sensed.rejected)
+        _fill_row(row, plan, t_s, world, onboard, g, out, sensed.rejected)
         if commander is not None:
-            row[slots.span("switch_state", "sup_event")] = commander.log_values()
+            row[plan.hybrid] = commander.log_values()
             log.append(commander.source.value, row)
         else:
             log.append(scenario.mode, row)
@@ -217,9 +217,64 @@ def _logged_target(onboard: OnboardLoop, g: GroundOutput, out: OnboardOutput) ->
     return out.target if onboard.generator is not None else g.target
 
 
+class _RowPlan(NamedTuple):
+    """Where each written quantity goes in a log row, looked up by name once per run."""
+
+    t: int
+    s: int
+    pt: slice
+    pc: slice
+    pd: slice
+    f: slice
+    q: slice
+    tan: slice
+    tangent_valid: int
+    qp_ok: int
+    latched: int
+    torque: slice
+    t_meas: int
+    dm: slice
+    cue_cancel: slice
+    cue_cancel_ok: int
+    cue_drive: slice
+    cue_drive_amount: int
+    cue_drive_ok: int
+    cue_torque: slice
+    cue_torque_ok: int
+    defl: slice
+    device_ok: int
+    hybrid: slice
+    sup_action: int
+    sup_event: int
+    cmd: slice
+    meas_reject: int
+    stale_hold: int
+
+    @classmethod
+    def of(cls, slots: RowSlots, nq: int) -> _RowPlan:
+        """The plan of a log with ``nq`` joint columns."""
+        vectors = {"pt", "pc", "pd", "f", "tan", "torque", "dm", "cue_cancel", "cue_drive",
+                   "cue_torque", "cmd"}  # fmt: skip
+        spans = {
+            "q": ("q0", f"q{nq - 1}"),
+            "defl": ("defl_x", "defl_rz"),
+            "hybrid": ("switch_state", "sup_event"),
+        }
+        return cls(
+            **{
+                name: slots.vector(name)
+                if name in vectors
+                else slots.span(*spans[name])
+                if name in spans
+                else slots[name]
+                for name in cls._fields
+            }
+        )
+
+
 def _fill_row(
     row: np.ndarray,
-    slots: RowSlots,
+    plan: _RowPlan,
     t_s: float,
     world: KinematicWorld,
     onboard: OnboardLoop,
@@ -231,43 +286,43 @@ def _fill_row(
     applied force, the supervisor, and the ground's view."""
     state = world.state
     target = _logged_target(onboard, g, out)
-    row[slots["t"]] = t_s
-    row[slots["s"]] = state.s_m
-    row[slots.vector("pt")] = state.point
-    row[slots.vector("pc")] = world.p_tool
-    row[slots.vector("pd")] = target.p_target
-    row[slots.vector("f")] = world.force_n
-    row[slots.span("q0", f"q{world.robot.nq - 1}")] = world.q
-    row[slots.vector("tan")] = target.tangent
-    row[slots["tangent_valid"]] = target.tangent_valid
-    row[slots["qp_ok"]] = out.qp_ok
-    row[slots["latched"]] = state.latched
-    row[slots.vector("torque")] = world.torque_n_m
+    row[plan.t] = t_s
+    row[plan.s] = state.s_m
+    row[plan.pt] = state.point
+    row[plan.pc] = world.p_tool
+    row[plan.pd] = target.p_target
+    row[plan.f] = world.force_n
+    row[plan.q] = world.q
+    row[plan.tan] = target.tangent
+    row[plan.tangent_valid] = target.tangent_valid
+    row[plan.qp_ok] = out.qp_ok
+    row[plan.latched] = state.latched
+    row[plan.torque] = world.torque_n_m
     if g.view_refreshed:
-        _assist_row(row, slots, g)
+        _assist_row(row, plan, g)
     if onboard.supervisor is not None:
-        row[slots["sup_action"]] = out.action
-        row[slots["sup_event"]] = out.event_code
-    row[slots.vector("cmd")] = out.p_cmd
-    row[slots["meas_reject"]] = 0 if rejected is None else _REJECT_CODES[rejected]
-    row[slots["stale_hold"]] = g.stale_hold or out.stale_hold
+        row[plan.sup_action] = out.action
+        row[plan.sup_event] = out.event_code
+    row[plan.cmd] = out.p_cmd
+    row[plan.meas_reject] = 0 if rejected is None else _REJECT_CODES[rejected]
+    row[plan.stale_hold] = g.stale_hold or out.stale_hold
 
 
-def _assist_row(row: np.ndarray, slots: RowSlots, g: GroundOutput) -> None:
+def _assist_row(row: np.ndarray, plan: _RowPlan, g: GroundOutput) -> None:
     """The assist columns: the paired telemetry, the marks and the device."""
     view: StationView = g.view
     cues = view.cues
-    row[slots["t_meas"]] = view.t_meas_s
-    row[slots.vector("dm")] = view.d_paired
-    row[slots.vector("cue_cancel")] = cues.cancel.motion
-    row[slots["cue_cancel_ok"]] = cues.cancel.satisfied
-    row[slots.vector("cue_drive")] = cues.drive.direction
-    row[slots["cue_drive_amount"]] = cues.drive.amount
-    row[slots["cue_drive_ok"]] = cues.drive.satisfied
-    row[slots.vector("cue_torque")] = cues.torque_cancel.motion
-    row[slots["cue_torque_ok"]] = cues.torque_cancel.satisfied
-    row[slots.span("defl_x", "defl_rz")] = g.deflection
-    row[slots["device_ok"]] = g.reading is None or g.reading.event is None
+    row[plan.t_meas] = view.t_meas_s
+    row[plan.dm] = view.d_paired
+    row[plan.cue_cancel] = cues.cancel.motion
+    row[plan.cue_cancel_ok] = cues.cancel.satisfied
+    row[plan.cue_drive] = cues.drive.direction
+    row[plan.cue_drive_amount] = cues.drive.amount
+    row[plan.cue_drive_ok] = cues.drive.satisfied
+    row[plan.cue_torque] = cues.torque_cancel.motion
+    row[plan.cue_torque_ok] = cues.torque_cancel.satisfied
+    row[plan.defl] = g.deflection
+    row[plan.device_ok] = g.reading is None or g.reading.event is None
 
 
 def _cycle_state(
