@@ -554,7 +554,8 @@ def robot_urdf(robot: RobotLike) -> str:
     Raises:
         ConfigError: as :func:`arm_spec` and for an unknown source.
     """
-    return _source(arm_spec(robot))[0]
+    urdf_path = _source(arm_spec(robot))[0]
+    return os.path.normpath(urdf_path) if urdf_path else ""
 
 
 @functools.cache
@@ -695,7 +696,9 @@ def _tool_frame(model: pin.Model, requested: str | None, field_name: str) -> tup
         raise ConfigError(
             field_name, requested, f"no such BODY or OP frame; valid: {', '.join(valid)}"
         )
-    return requested, int(model.getFrameId(requested))
+    # The BODY/OP frame of that name (a URDF fixed joint may share the name of its link).
+    ids = [i for i, frame in enumerate(model.frames) if frame.name == requested]
+    return requested, next(i for i in ids if model.frames[i].type in kinds)
 
 
 def _place_base(model: pin.Model, base_pose: pin.SE3) -> None:

@@ -1,4 +1,5 @@
-"""Tests of robots/registry.py: loading, copies, limits, home configurations, base pose."""
+"""Tests of the presets of robots/arm.py: loading, copies, limits, home configurations, base
+pose (other arms: tests/test_arm_models.py)."""
 
 from __future__ import annotations
 
