@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -120,3 +122,67 @@ def test_turn_toward_is_bounded_and_reaches_close_targets(
     assert after <= before + 1e-7
     if before <= max_turn - 1e-6:
         np.testing.assert_allclose(r_next, r_to, atol=1e-12)
+
+
+# ------------------------------------------------- edges and details (from mutation testing)
+
+
+def test_decomposition_keeps_d() -> None:
+    d = np.array([1.0, 2.0, 3.0])
+    split = decompose(d, np.array([0.0, 0.0, 1.0]))
+    np.testing.assert_array_equal(split.d, d)
+    assert split.along_m == 3.0
+
+
+def test_zero_force_and_zero_step_are_valid_in_any_number_type() -> None:
+    p, tangent = np.array([0.1, 0.2, 0.3]), np.array([1.0, 0.0, 0.0])
+    for zero in (0, 0.0, np.float64(0.0)):
+        np.testing.assert_array_equal(target_command(p, tangent, zero, 2000), p)
+        np.testing.assert_array_equal(step_toward(np.zeros(3), p, zero), np.zeros(3))
+        np.testing.assert_array_equal(turn_toward(np.eye(3), pin.exp3(p), zero), np.eye(3))
+    # a small force as a numpy number (the checked path): fp * offset = force
+    np.testing.assert_allclose(
+        target_command(p, tangent, np.float64(0.5), 2000), p + np.array([2.5e-4, 0, 0])
+    )
+
+
+def test_no_limit_in_any_number_type() -> None:
+    p, rotation = np.array([3.0, 4.0, 0.0]), pin.exp3(np.array([0.0, 0.0, 3.0]))
+    for unlimited in (math.inf, np.float64(math.inf)):
+        np.testing.assert_array_equal(step_toward(np.zeros(3), p, unlimited), p)
+        np.testing.assert_allclose(turn_toward(np.eye(3), rotation, unlimited), rotation)
+    np.testing.assert_allclose(step_toward(np.zeros(3), p, 1), [0.6, 0.8, 0.0])  # an int limit
+
+
+@pytest.mark.parametrize(
+    ("call", "field", "value"),
+    [
+        (lambda: decompose([1.0, math.nan, 0.0], [1.0, 0.0, 0.0]), "d", None),
+        (lambda: decompose([1.0, 0.0, 0.0], [2.0, 0.0, 0.0]), "tangent", None),
+        (lambda: target_command(np.zeros(3), [1.0, 0, 0], -1.0, 2000.0), "target_force_n", -1.0),
+        (lambda: target_command(np.zeros(3), [1.0, 0, 0], True, 2000.0), "target_force_n", True),
+        (
+            lambda: target_command(np.zeros(3), [1.0, 0, 0], 1e300, 1e-300),
+            "stiffness_n_per_m",
+            1e-300,
+        ),
+        (lambda: target_command([math.inf, 0, 0], [1.0, 0, 0], 1.0, 2000.0), "p_act", None),
+        (lambda: step_toward(np.zeros(3), [math.inf, 0, 0], 0.1), "p_to", None),
+        (lambda: step_toward([math.nan, 0, 0], np.zeros(3), 0.1), "p_from", None),
+        (lambda: step_toward(np.zeros(3), np.ones(3), -0.5), "max_step_m", -0.5),
+        (lambda: step_toward(np.zeros(3), np.ones(3), "far"), "max_step_m", "far"),
+        (lambda: turn_toward(np.eye(3), np.eye(3), -1.0), "max_turn_rad", -1.0),
+        (lambda: turn_toward(np.eye(3), 2.0 * np.eye(3), 0.1), "rotation_to", None),
+        (lambda: turn_toward("I", np.eye(3), 0.1), "rotation_from", "I"),
+        (lambda: turn_toward(np.eye(3), np.eye(2), 0.1), "rotation_to", None),
+    ],
+)
+def test_errors_name_the_argument_and_its_value(call, field: str, value: object) -> None:
+    with pytest.raises(ConfigError) as error:
+        call()
+    assert error.value.field == field
+    assert error.value.reason
+    if value is not None:
+        assert error.value.value == value
+    else:
+        assert error.value.value is not None
