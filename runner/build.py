@@ -35,12 +35,13 @@ from predforce.control.switch import CommandSwitch, SwitchParams
 from predforce.control.tangent import TangentEstimator, make_estimator
 from predforce.errors import ConfigError, UnreachableError
 from predforce.robots.arm import Robot, load_robot
-from predforce.robots.paths import ConstraintPath, path_from_spec
+from predforce.robots.paths import ConstraintPath
+from predforce.robots.placement import base_pose
 from predforce.scenario import Scenario
 from predforce.worlds.faulty_device import DisconnectingSource
 from predforce.worlds.kinematic import KinematicWorld
 from predforce.worlds.link import Link
-from predforce.worlds.model_error import perturb_path_spec
+from predforce.worlds.model_error import designed_and_true_paths
 from predforce.worlds.operators import (
     OPERATOR_MODELS,
     AssistedOperator,
@@ -70,20 +71,15 @@ class RunSetup:
 
 def robot_base_pose(scenario: Scenario) -> pin.SE3:
     """The robot base's placement in the world from the scenario."""
-    rpy = np.deg2rad(np.asarray(scenario.robot_base_rpy_deg, float))
-    return pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.asarray(scenario.robot_base_position_m, float))
+    return base_pose(scenario.robot_base_position_m, scenario.robot_base_rpy_deg)
 
 
 def build_paths(scenario: Scenario) -> tuple[ConstraintPath, ConstraintPath]:
     """(nominal path as designed, true path the plant follows)."""
-    nominal = path_from_spec(scenario.path)
     error = scenario.model_error
-    if error.is_zero:
-        return nominal, nominal
-    true_spec = perturb_path_spec(
+    return designed_and_true_paths(
         scenario.path, error.axis_tilt_deg, error.radius_error_ratio, error.offset_m
     )
-    return nominal, path_from_spec(true_spec, field="path (with model_error)")
 
 
 def build_plant(scenario: Scenario, true_path: ConstraintPath) -> TrussPlant:

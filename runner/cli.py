@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from predforce.errors import ConfigError, PredforceError
-from predforce.robots.arm import ROBOT_NAMES
+from predforce.robots.arm import ROBOT_NAMES, robot_label
 from predforce.scenario import (
     MODES,
     OPERATORS,
@@ -132,7 +132,8 @@ def _parser() -> argparse.ArgumentParser:
 def _cmd_scenarios() -> int:
     for name in builtin_scenario_names():
         scenario = load_scenario(name)
-        print(f"{name:<22} {scenario.path['type']:<9} {scenario.robot:<6} {scenario.description}")
+        robot = robot_label(scenario.robot)
+        print(f"{name:<22} {scenario.path['type']:<9} {robot:<6} {scenario.description}")
     return 0
 
 
@@ -275,7 +276,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             scenario.target_force_n,
             log.numeric[:, 2:5],
             args.out / "plot.png",
-            title=f"{scenario.name}: {scenario.robot}, mode {scenario.mode}",
+            title=f"{scenario.name}: {robot_label(scenario.robot)}, mode {scenario.mode}",
         )
     print(format_summary(result.metrics))
     print(f"wrote {args.out}/metrics.json, log.csv" + ("" if args.no_plot else ", plot.png"))

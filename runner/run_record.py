@@ -17,9 +17,12 @@ example-robot-data 5.0 maps ``ur3`` to ``ur5_robot.urdf`` (a UR5; ``ur3_limited`
 
 from __future__ import annotations
 
+import importlib.metadata
 import json
 import math
 import os
+import platform
+import subprocess
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -84,6 +87,7 @@ class RunRecord:
         self._clock = clock
         self._next_s = -math.inf
         write_json_atomic(out_dir / "scenario.json", scenario_to_dict(scenario))
+        write_json_atomic(out_dir / "provenance.json", provenance(scenario.solver))
 
     def checkpoint(self, log: RunLog) -> None:
         """Write the provisional record of ``log`` if one is due (the RunLog ``on_flush``)."""
@@ -129,3 +133,55 @@ class RunRecord:
         with ``robot_urdf``."""
         record = {**metrics, "robot_urdf": self.robot_urdf, "checkpoint": False}
         write_json_atomic(self.metrics_path, record)
+
+
+PROVENANCE_PACKAGES = (
+    "predforce",
+    "pin",
+    "example-robot-data",
+    "numpy",
+    "osqp",
+    "daqp",
+    "quadprog",
+    "qpsolvers",
+)
+
+
+def provenance(solver: str) -> dict[str, Any]:
+    """What produced a run: package versions, the QP solver, Python, and the git commit of
+    the source tree when predforce runs from a checkout (None otherwise)."""
+    versions: dict[str, str | None] = {}
+    for package in PROVENANCE_PACKAGES:
+        try:
+            versions[package] = importlib.metadata.version(package)
+        except importlib.metadata.PackageNotFoundError:
+            versions[package] = None
+    return {
+        "packages": versions,
+        "solver": solver,
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "git_commit": _git_commit(Path(__file__).resolve().parent),
+    }
+
+
+def _git_commit(folder: Path) -> str | None:
+    """The commit checked out at ``folder`` (with ``+dirty`` for local changes), or None."""
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(folder), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=2.0,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(folder), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=2.0,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("+dirty" if dirty else "") if head else None

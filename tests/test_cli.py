@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from predforce.build import build_paths
 from predforce.cli import main
 from predforce.metrics import METRIC_KEYS, compute_metrics
 from predforce.robots.arm import load_robot
 from predforce.runlog import BASE_COLUMNS, read_log_csv
 from predforce.scenario import load_scenario
-from predforce.build import build_paths
 
 REPO = Path(__file__).resolve().parents[1]
 POLYLINE = REPO / "experiments" / "scenarios" / "polyline-arc.yaml"

@@ -22,13 +22,13 @@ from typing import Any
 import numpy as np
 import pytest
 
+from predforce.build import build_paths
 from predforce.control.devices.base import DeviceInput, zero_input
 from predforce.invariants import check_run_dir
 from predforce.metrics import METRIC_KEYS
 from predforce.run_record import RunRecord
 from predforce.runlog import RunLog, log_columns, read_log_csv
 from predforce.scenario import load_scenario, scenario_from_dict, scenario_to_dict
-from predforce.build import build_paths
 from predforce.simulation import simulate
 
 WAIT_S = 60.0
@@ -384,6 +384,7 @@ def test_checkpoints_are_spaced_by_time_and_by_their_cost(tmp_path: Path) -> Non
     log.close()
     record.finish({"cycles": len(log), "interrupted": False})
     final = json.loads(record.metrics_path.read_text())
+    assert final.pop("robot_urdf").endswith("panda.urdf")
     assert final == {"cycles": 44, "interrupted": False, "checkpoint": False}
 
 

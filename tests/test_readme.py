@@ -15,8 +15,19 @@ def _blocks(language: str) -> list[str]:
     return re.findall(rf"```{language}\n(.*?)```", README, flags=re.DOTALL)
 
 
+def test_user_loop_example_runs_as_written(capsys: pytest.CaptureFixture[str]) -> None:
+    user_loop = _blocks("python")[0]
+    exec(compile(user_loop, "README.md", "exec"), {"__name__": "readme"})
+    opened, cross = capsys.readouterr().out.splitlines()
+    assert float(re.search(r"opened ([\d.]+) deg", opened).group(1)) > 20.0
+    assert float(re.search(r"force along ([\d.]+) N", opened).group(1)) == pytest.approx(
+        10.0, abs=0.05
+    )
+    assert float(re.search(r"max ([\d.]+) N", cross).group(1)) < 0.05
+
+
 def test_python_example_runs_as_written(capsys: pytest.CaptureFixture[str]) -> None:
-    (example,) = _blocks("python")
+    example = _blocks("python")[1]
     exec(compile(example, "README.md", "exec"), {"__name__": "readme"})
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith("True ")

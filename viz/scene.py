@@ -20,9 +20,9 @@ import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
-from predforce.build import build_paths, robot_base_pose
 from predforce.robots.arm import Robot, load_robot
 from predforce.robots.paths import ConstraintPath
+from predforce.robots.placement import base_pose
 from predforce.scenario import Scenario
 from predforce.viz.cycle_state import CycleState
 from predforce.viz.overlay import OverlayPanel, assist_marks
@@ -36,6 +36,7 @@ from predforce.viz.shapes import (
     set_pose,
     translation,
 )
+from predforce.worlds.model_error import designed_and_true_paths
 from predforce.worlds.satellite import SatelliteGeometry
 
 ROOT = "predforce"
@@ -136,8 +137,12 @@ class Scene:
     def for_scenario(cls, scenario: Scenario) -> Scene:
         """The scene of a scenario: its robot (a name or the mapping form, placed) and its
         true path."""
-        robot = load_robot(scenario.robot, base_pose=robot_base_pose(scenario))
-        _, true_path = build_paths(scenario)
+        placement = base_pose(scenario.robot_base_position_m, scenario.robot_base_rpy_deg)
+        robot = load_robot(scenario.robot, base_pose=placement)
+        error = scenario.model_error
+        _, true_path = designed_and_true_paths(
+            scenario.path, error.axis_tilt_deg, error.radius_error_ratio, error.offset_m
+        )
         return cls(robot, true_path, scenario.stiffness_n_per_m, scenario.target_force_n)
 
     # ------------------------------------------------------------------ static

@@ -16,11 +16,13 @@ path type:
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
+
+from predforce.robots.paths import ConstraintPath, path_from_spec
 
 _POINT_KEYS = ("axis_point", "start_point", "start")
 _DIRECTION_KEYS = ("axis_direction", "direction")
@@ -103,3 +105,19 @@ def perturb_path_spec(
     pivot, tilt_axis = _start_and_tilt_axis(spec)
     rotation = pin.exp3(np.deg2rad(axis_tilt_deg) * tilt_axis)
     return _transform(spec, pivot, rotation, radius_error_ratio, np.asarray(offset_m, float))
+
+
+def designed_and_true_paths(
+    path_spec: Mapping[str, Any],
+    axis_tilt_deg: float = 0.0,
+    radius_error_ratio: float = 0.0,
+    offset_m: Sequence[float] = (0.0, 0.0, 0.0),
+) -> tuple[ConstraintPath, ConstraintPath]:
+    """(the path as designed, the path the structure really follows under the model error)."""
+    nominal = path_from_spec(path_spec)
+    if axis_tilt_deg == 0.0 and radius_error_ratio == 0.0 and not any(offset_m):
+        return nominal, nominal
+    true_spec = perturb_path_spec(
+        path_spec, axis_tilt_deg, radius_error_ratio, tuple(offset_m)  # type: ignore[arg-type]
+    )
+    return nominal, path_from_spec(true_spec, field="path (with model_error)")
