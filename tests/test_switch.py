@@ -207,7 +207,7 @@ def test_hybrid_compound_start_to_finish(hybrid_run) -> None:
 def test_hybrid_run_no_jump_in_the_realised_command(hybrid_run) -> None:
     log = hybrid_run.log
     scenario = hybrid_run.scenario
-    pc = log.numeric[:, 5:8]
+    pc = log.table.vector("pc")
     step = np.linalg.norm(np.diff(pc, axis=0), axis=1)
     limit = scenario.max_command_speed_m_per_s * scenario.dt_s
     changes = np.flatnonzero(np.diff(log.column("switch_state")) != 0)
@@ -460,3 +460,17 @@ def test_switch_params_bounds() -> None:
 def test_the_turn_rate_window_is_window_s_long() -> None:
     switch = CommandSwitch(SwitchParams(window_s=0.1), FD, DT)
     assert switch._samples.maxlen == 101
+
+
+def test_shared_blend_from_a_sent_command_away_from_the_origin() -> None:
+    switch = CommandSwitch(SwitchParams(dead_band=0.1), FD, DT)
+    p_sent = np.array([0.5, 0.4, 0.3])
+    p_manual, p_auto = p_sent + np.array([0.0, 1e-4, 0.0]), p_sent + np.array([1e-4, 2e-4, 0.0])
+    r_manual, r = pin.exp3(np.array([0.1, 0, 0])), np.eye(3)
+    push = np.array([0.0, 0.5, 0, 0, 0, 0])
+    p, _ = switch.shared_target(p_sent, p_manual, p_auto, r_manual, r, push)
+    np.testing.assert_allclose(p, p_sent + np.array([1e-4, 1e-4, 0.0]), atol=1e-15)
+    roll = np.array([0.0, 0.0, 0.0, 0.5, 0.0, 0.0])  # a rotation deflection only (about x)
+    p, rotation = switch.shared_target(p_sent, p_manual, p_auto, r_manual, r, roll)
+    assert rotation is r_manual
+    np.testing.assert_array_equal(p, p_auto)  # no translation deflection: automation's
