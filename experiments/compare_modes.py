@@ -55,7 +55,7 @@ def main() -> None:
     fig, ax = plt.subplots(figsize=(8, 4), layout="constrained")
     for mode, tilt_deg, result in runs:
         log = result.log
-        split = split_forces(result.true_path, log.column("s"), log.numeric[:, 11:14])
+        split = split_forces(result.true_path, log.column("s"), log.table.vector("f"))
         ax.plot(
             log.column("t"),
             split.normal_n,

@@ -35,7 +35,7 @@ def _phase_metrics(result: RunResult, lo: float, hi: float, last: bool) -> str:
     rows = (s >= lo) & ((s <= hi) if last else (s < hi))
     if not rows.any():
         return "n/a"
-    force = log.numeric[rows, 11:14]
+    force = log.table.vector("f")[rows]
     tangent = result.true_path.tangents(s[rows])
     along = np.einsum("ij,ij->i", force, tangent)
     normal = np.linalg.norm(force - along[:, None] * tangent, axis=1)
@@ -78,7 +78,7 @@ def main() -> None:
             + f" | {'yes' if m['completed'] else 'no'} | {m['duration_s']:.2f} |"
         )
     fig, (ax_f, ax_m) = plt.subplots(2, 1, sharex=True, figsize=(9, 5), height_ratios=(3, 1))
-    force = hybrid.log.numeric[:, 11:14]
+    force = hybrid.log.table.vector("f")
     tangent = hybrid.true_path.tangents(s)
     along = np.einsum("ij,ij->i", force, tangent)
     normal = np.linalg.norm(force - along[:, None] * tangent, axis=1)

@@ -99,8 +99,8 @@ def reaction(result: RunResult | str) -> str:
     parts += [f"supervisor {cause}" for cause in dict.fromkeys(causes)]
     if m["packets_lost"]:
         parts.append(f"{m['packets_lost']} packets lost")
-    robot, numeric = result.robot, result.log.numeric
-    q = numeric[:, 14 : 14 + robot.nq]
+    robot = result.robot
+    q = result.log.table.joints
     outside = np.any((q < robot.q_min) | (q > robot.q_max), axis=1)
     if outside[0]:
         parts.append(f"joint back inside its limits after {np.argmin(outside) * 1e-3:.2f} s")
@@ -144,8 +144,8 @@ def plot(results: Mapping[tuple[str, str], RunResult | str], path: Path) -> None
         if isinstance(result, str):
             ax.text(0.5, 0.5, result, ha="center", va="center", transform=ax.transAxes)
             continue
-        numeric = result.log.numeric
-        ax.plot(numeric[:, 0], np.linalg.norm(numeric[:, 11:14], axis=1), color="#0072B2", lw=1)
+        table = result.log.table
+        ax.plot(table["t"], np.linalg.norm(table.vector("f"), axis=1), color="#0072B2", lw=1)
         if case in TIMED or "device" in case:
             ax.axvspan(*WINDOW_S, color="#E69F00", alpha=0.25, lw=0)
         ax.axhline(20.0, color="#D55E00", ls="--", lw=0.8)

@@ -272,9 +272,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
             result.true_path,
             log.column("t"),
             log.column("s"),
-            log.numeric[:, 11:14],
+            log.table.vector("f"),
             scenario.target_force_n,
-            log.numeric[:, 2:5],
+            log.table.vector("pt"),
             args.out / "plot.png",
             title=f"{scenario.name}: {robot_label(scenario.robot)}, mode {scenario.mode}",
         )

@@ -34,8 +34,9 @@ import numpy as np
 
 from predforce.control.supervisor import supervisor_limits
 from predforce.errors import ConfigError
+from predforce.logschema import LogTable, log_columns
 from predforce.robots.arm import UNLIMITED_POSITION, Robot, load_robot
-from predforce.runlog import log_columns, read_log_csv
+from predforce.runlog import read_log_table
 from predforce.scenario import Scenario, scenario_from_dict
 from predforce.simulation import RunResult
 
@@ -61,7 +62,7 @@ class Violation(NamedTuple):
 
 def check_invariants(result: RunResult) -> list[Violation]:
     """Every invariant of the module doc, checked on the whole log of ``result``."""
-    return check_log(result.scenario, result.robot, result.log.numeric)
+    return check_log(result.scenario, result.robot, result.log.table)
 
 
 def check_run_dir(run_dir: Path) -> tuple[int, list[Violation]]:
@@ -77,24 +78,23 @@ def check_run_dir(run_dir: Path) -> tuple[int, list[Violation]]:
     scenario = scenario_from_dict(data)
     robot = load_robot(scenario.robot)
     try:
-        columns, by_name, _ = read_log_csv(run_dir / "log.csv")
+        table, _ = read_log_table(run_dir / "log.csv")
     except (OSError, ValueError, StopIteration) as error:
         raise ConfigError("run_dir", str(run_dir), f"no readable log.csv: {error}") from None
-    expected = log_columns(robot.nq)
-    if tuple(columns) != expected:
+    if table.columns != log_columns(robot.nq):
         raise ConfigError("run_dir", str(run_dir), "log.csv columns are not this version's")
-    numeric = np.column_stack([by_name[name] for name in expected if name != "mode"])
-    return len(numeric), check_log(scenario, robot, numeric, rounding=FILE_TOLERANCE)
+    return len(table), check_log(scenario, robot, table, rounding=FILE_TOLERANCE)
 
 
 def check_log(
-    scenario: Scenario, robot: Robot, numeric: np.ndarray, rounding: float = 0.0
+    scenario: Scenario, robot: Robot, log: LogTable, rounding: float = 0.0
 ) -> list[Violation]:
-    """The invariants on the numeric log columns (every column but ``mode``, in order).
+    """The invariants on a log's columns (read by name).
 
     ``rounding`` is the relative error of numbers read back from a file (0 in memory).
     """
     violations: list[Violation] = []
+    numeric = log.numeric
     if len(numeric) == 0:
         return violations
 
@@ -103,13 +103,12 @@ def check_log(
         if rows.size:
             violations.append(Violation(name, int(rows[0]), detail))
 
-    nq = robot.nq
     dt_s = scenario.dt_s
     first("finite", ~np.isfinite(numeric).all(axis=1), "a NaN or inf in the row")
     cycles = np.arange(len(numeric))
-    clock_error = np.abs(numeric[:, 0] - cycles * dt_s)
+    clock_error = np.abs(log["t"] - cycles * dt_s)
     first("cycle_clock", clock_error > rounding * cycles * dt_s, "t is not k dt_s")
-    q = numeric[:, 14 : 14 + nq]
+    q = log.joints
     excess = np.maximum(robot.q_min - q, q - robot.q_max)
     # No limit (continuous joints: q_min = -inf): never past it, and no inf - inf below.
     np.maximum(excess, -UNLIMITED_POSITION, out=excess)
@@ -130,24 +129,23 @@ def check_log(
         "a joint faster than its speed limit",
     )
     max_step_m = scenario.max_command_speed_m_per_s * dt_s
-    c0 = log_columns(nq).index("cmd_x") - 1
-    command = numeric[:, c0 : c0 + 3]
+    command = log.vector("cmd")
     step = np.linalg.norm(np.diff(command, axis=0), axis=1)
     step_tolerance = STEP_TOLERANCE_M + 4 * rounding * np.abs(command).max()
     too_far = step > max_step_m * (1 + SPEED_TOLERANCE) + step_tolerance
     first("command_step", np.concatenate(([False], too_far)), f"a step above {max_step_m:g} m")
     if scenario.mode == "hybrid" or (scenario.supervised and scenario.mode in ("auto", "manual")):
-        _check_force_limit(scenario, numeric, first)
+        _check_force_limit(scenario, log, first)
     return violations
 
 
 def _check_force_limit(
-    scenario: Scenario, numeric: np.ndarray, first: Callable[[str, np.ndarray, str], None]
+    scenario: Scenario, log: LogTable, first: Callable[[str, np.ndarray, str], None]
 ) -> None:
     limit_n = supervisor_limits(
         scenario.supervisor_profile, force_limit_n=scenario.force_limit_n
     ).force_limit_n
-    force = np.linalg.norm(numeric[:, 11:14], axis=1)
+    force = np.linalg.norm(log.vector("f"), axis=1)
     above = force > limit_n
     if not above.any():
         return

@@ -11,61 +11,19 @@ from typing import BinaryIO
 
 import numpy as np
 
-BASE_COLUMNS = (
-    "t", "mode", "s",
-    "pt_x", "pt_y", "pt_z",
-    "pc_x", "pc_y", "pc_z",
-    "pd_x", "pd_y", "pd_z",
-    "fx", "fy", "fz",
+from predforce.logschema import HEAD_BLOCKS, TAIL_BLOCKS, LogTable, log_columns
+
+BASE_COLUMNS = tuple(name for block in HEAD_BLOCKS for name in block.columns)
+"""The contract's columns before the joints (METHOD 5.2); the schema is in
+:mod:`predforce.logschema`."""
+_ASSIST_BLOCKS = (
+    "telemetry_time", "paired_d", "cue_cancel", "cue_drive", "cue_torque", "deflection",
+    "device_ok",
 )  # fmt: skip
-EXTRA_COLUMNS = (
-    "tan_x", "tan_y", "tan_z",
-    "tangent_valid", "qp_ok", "latched",
-    "torque_x", "torque_y", "torque_z",
-)  # fmt: skip
-ASSIST_COLUMNS = (
-    "t_meas", "dm_x", "dm_y", "dm_z",
-    "cue_cancel_x", "cue_cancel_y", "cue_cancel_z", "cue_cancel_ok",
-    "cue_drive_x", "cue_drive_y", "cue_drive_z", "cue_drive_amount", "cue_drive_ok",
-    "cue_torque_x", "cue_torque_y", "cue_torque_z", "cue_torque_ok",
-    "defl_x", "defl_y", "defl_z", "defl_rx", "defl_ry", "defl_rz", "device_ok",
-)  # fmt: skip
-"""The assist (predforce.control.assist), after the extras: ``t_meas`` and ``dm_*`` are the
-telemetry time and D paired with the Pc in force then [m]; ``cue_cancel_*`` the cancel
-motion and ``cue_torque_*`` the torque-cancel rotation in the device frame; ``cue_drive_*``
-the drive direction (unit, device frame) and its signed amount [m]; ``*_ok`` the satisfied
-flags; ``defl_*`` the device deflections; ``device_ok`` 0 on a cycle with a device event."""
-
-
-HYBRID_COLUMNS = ("switch_state", "handover", "sup_action", "sup_event")
-"""Hybrid operation, after the assist: ``switch_state`` the command switch's state
-(``predforce.control.switch.SwitchState``: 1 start, 2 carry, 3 discontinuity, 4 end,
-5 operator, 6 safety; 0 outside hybrid mode), ``handover`` the weight of the incoming source
-in a handover (1 when none), ``sup_action`` the supervisor's action (0 none, 1 relax,
-2 hold, 3 stop) and ``sup_event`` the trigger that began this cycle (0 none, else
-``predforce.control.supervisor.CAUSES.index(cause) + 1``)."""
-
-
-COMMAND_COLUMNS = ("cmd_x", "cmd_y", "cmd_z", "meas_reject", "stale_hold")
-"""After the hybrid columns: ``cmd_*`` the arm's command this cycle [m] (the command
-received over the uplink after the on-board rate limit and, in auto and manual, the
-on-board supervisor; ``pc_*`` is where the arm's tool is), ``meas_reject`` why the measurement guard
-rejected this cycle's sample (0 accepted, else
-``predforce.control.measurement_guard.FAULT_REASONS.index(reason) + 1``, or
-``len(FAULT_REASONS) + 1`` for a duplicate) and ``stale_hold`` 1 when the command is held
-because the measurement is stale."""
-
-
-def log_columns(nq: int) -> tuple[str, ...]:
-    """Column names: the contract's columns, then q0..q{nq-1}, then predforce's extras."""
-    return (
-        BASE_COLUMNS
-        + tuple(f"q{i}" for i in range(nq))
-        + EXTRA_COLUMNS
-        + ASSIST_COLUMNS
-        + HYBRID_COLUMNS
-        + COMMAND_COLUMNS
-    )
+ASSIST_COLUMNS = tuple(
+    name for block in TAIL_BLOCKS if block.name in _ASSIST_BLOCKS for name in block.columns
+)
+"""The assist's columns: what the ground station knew and showed."""
 
 
 class RowSlots:
@@ -222,10 +180,14 @@ class RunLog:
 
     def column(self, name: str) -> np.ndarray:
         """One numeric column by name."""
-        index = self.columns.index(name)
-        if index == 1:
+        if name == "mode":
             raise KeyError("'mode' is not numeric: use .modes")
-        return self.numeric[:, index - 1 if index > 1 else 0]
+        return self.table[name]
+
+    @property
+    def table(self) -> LogTable:
+        """The rows so far, read by column name (views, no copy)."""
+        return LogTable(self.columns, self.numeric)
 
 
 def read_log_csv(path: Path) -> tuple[list[str], dict[str, np.ndarray], list[str]]:
@@ -245,3 +207,13 @@ def read_log_csv(path: Path) -> tuple[list[str], dict[str, np.ndarray], list[str
     else:
         values = np.empty((0, len(numeric_names)))
     return columns, {name: values[:, i] for i, name in enumerate(numeric_names)}, modes
+
+
+def read_log_table(path: Path) -> tuple[LogTable, list[str]]:
+    """Read a log.csv back as a :class:`LogTable` and its ``mode`` column."""
+    columns, values, modes = read_log_csv(path)
+    names = [name for name in columns if name != "mode"]
+    numeric = (
+        np.column_stack([values[name] for name in names]) if modes else np.empty((0, len(names)))
+    )
+    return LogTable(columns, numeric), modes

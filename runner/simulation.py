@@ -249,6 +249,7 @@ class _RowPlan(NamedTuple):
     cmd: slice
     meas_reject: int
     stale_hold: int
+    force_split: slice
 
     @classmethod
     def of(cls, slots: RowSlots, nq: int) -> _RowPlan:
@@ -259,6 +260,7 @@ class _RowPlan(NamedTuple):
             "q": ("q0", f"q{nq - 1}"),
             "defl": ("defl_x", "defl_rz"),
             "hybrid": ("switch_state", "sup_event"),
+            "force_split": ("f_along", "f_across"),
         }
         return cls(
             **{
@@ -306,6 +308,7 @@ def _fill_row(
     row[plan.cmd] = out.p_cmd
     row[plan.meas_reject] = 0 if rejected is None else _REJECT_CODES[rejected]
     row[plan.stale_hold] = g.stale_hold or out.stale_hold
+    row[plan.force_split] = world.force_split()
 
 
 def _assist_row(row: np.ndarray, plan: _RowPlan, g: GroundOutput) -> None:

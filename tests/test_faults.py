@@ -19,7 +19,6 @@ import predforce.build as build
 from predforce.control.measurement_guard import MeasurementGuard
 from predforce.errors import ConfigError, UnreachableError
 from predforce.invariants import check_invariants
-from predforce.runlog import log_columns
 from predforce.scenario import load_scenario
 from predforce.simulation import RunResult, simulate
 from predforce.worlds.start_configs import conditioning
@@ -34,7 +33,7 @@ def _run(**overrides: object) -> RunResult:
 
 
 def _column(result: RunResult, name: str) -> np.ndarray:
-    return result.log.numeric[:, log_columns(result.robot.nq).index(name) - 1]
+    return result.log.column(name)
 
 
 @pytest.fixture(scope="module")
@@ -144,7 +143,7 @@ def test_a_frozen_stream_holds_the_command_until_it_recovers(kind: str, noise_m:
     assert any("measurement back" in e for e in events)
     held = result.metrics["stale_hold_cycles"]
     assert 0.4 / BASE.dt_s <= held <= 0.5 / BASE.dt_s
-    t, pc = result.log.numeric[:, 0], result.log.numeric[:, 5:8]
+    t, pc = result.log.column("t"), result.log.table.vector("pc")
     during = (t > 1.1) & (t < 1.45)  # held: the command does not move
     assert np.ptp(pc[during], axis=0).max() < 1e-6
     assert result.metrics["peak_force_n"] <= 1.1 * BASE.target_force_n
@@ -155,7 +154,7 @@ def test_a_frozen_stream_holds_the_command_until_it_recovers(kind: str, noise_m:
 def test_a_stream_frozen_for_good_stops_the_work_at_low_force() -> None:
     result = _run(faults={"freeze_at_s": 1.0})
     assert not result.metrics["completed"]
-    force = np.linalg.norm(result.log.numeric[:, 11:14], axis=1)
+    force = np.linalg.norm(result.log.table.vector("f"), axis=1)
     assert force[-1] < 0.5 * BASE.target_force_n  # the truss has run into the held command
     assert result.metrics["peak_force_n"] <= 1.05 * BASE.target_force_n
 
@@ -174,10 +173,10 @@ def test_reordered_and_lost_packets_never_move_the_telemetry_backwards() -> None
 def test_a_jammed_truss_in_auto_is_pushed_at_the_target_force_no_harder() -> None:
     """The rule aims the force at its wanted size: a jam stops the work, not the control."""
     result = _run(jam_at_s_m=0.05)
-    s = result.log.numeric[:, 1]
+    s = result.log.column("s")
     assert s.max() == pytest.approx(0.05, abs=1e-3)
     assert not result.metrics["completed"]
-    force = np.linalg.norm(result.log.numeric[:, 11:14], axis=1)
+    force = np.linalg.norm(result.log.table.vector("f"), axis=1)
     assert force[-1] == pytest.approx(BASE.target_force_n, rel=0.05)
     assert result.metrics["peak_force_n"] <= 1.05 * BASE.target_force_n
 
@@ -197,14 +196,14 @@ def test_a_singular_start_runs_to_completion() -> None:
     )
     result = simulate(scenario)
     assert check_invariants(result) == []
-    q0 = result.log.numeric[0, 14 : 14 + result.robot.nq]
+    q0 = result.log.table.joints[0]
     assert conditioning(result.robot, q0) < 1e-3
     assert result.metrics["completed"] and result.metrics["qp_failures"] == 0
 
 
 def test_a_start_outside_the_joint_limits_is_brought_back_at_constant_force() -> None:
     result = _run(duration_s=8.0, faults={"start": "outside-limits", "start_beyond_rad": 0.05})
-    q = result.log.numeric[:, 14 : 14 + result.robot.nq]
+    q = result.log.table.joints
     robot = result.robot
     excess = np.maximum(robot.q_min - q, q - robot.q_max).max(axis=1)
     assert excess[0] > 0.04  # started 0.05 rad out (less one cycle of recovery)
@@ -226,12 +225,12 @@ def test_an_unplugged_device_gives_zero_input_and_events(mode: str) -> None:
     assert any("t=1.000 s: device disconnected" in e for e in events)
     assert any("t=1.500 s: device reconnected" in e for e in events)
     device_ok = _column(result, "device_ok")
-    t = result.log.numeric[:, 0]
+    t = result.log.column("t")
     assert set(t[device_ok == 0].round(3)) == {1.0, 1.5}
-    deflection = result.log.numeric[:, log_columns(result.robot.nq).index("defl_x") - 1 :][:, :6]
+    deflection = result.log.table.block("deflection")
     assert np.all(deflection[(t >= 1.0) & (t < 1.5)] == 0.0)
     if mode == "manual":  # rate control with zero input: the command stands still
-        pc = result.log.numeric[:, 5:8]
+        pc = result.log.table.vector("pc")
         assert np.ptp(pc[(t > 1.01) & (t < 1.5)], axis=0).max() < 1e-6
 
 

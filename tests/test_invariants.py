@@ -17,6 +17,7 @@ import pytest
 
 from predforce.errors import ConfigError
 from predforce.invariants import check_log, check_run_dir
+from predforce.logschema import LogTable
 from predforce.robots.arm import Robot
 from predforce.runlog import log_columns
 from predforce.scenario import load_scenario
@@ -64,7 +65,7 @@ INVARIANTS = ("finite", "cycle_clock", "joint_limits", "joint_speed", "command_s
 
 def test_a_good_run_keeps_every_invariant(run: tuple[RunResult, Path]) -> None:
     result, folder = run
-    assert check_log(result.scenario, result.robot, result.log.numeric) == []
+    assert check_log(result.scenario, result.robot, result.log.table) == []
     cycles, violations = check_run_dir(folder)
     assert cycles == len(result.log) and violations == []
 
@@ -75,7 +76,7 @@ def test_each_broken_invariant_is_reported_where_it_breaks(
 ) -> None:
     result, _ = run
     bad = _broken(result.log.numeric, how, result.robot)
-    violations = check_log(result.scenario, result.robot, bad)
+    violations = check_log(result.scenario, result.robot, LogTable(result.log.columns, bad))
     assert [v.invariant for v in violations] == [how]
     assert violations[0].cycle >= 500 - (how == "joint_speed")
 

@@ -200,8 +200,8 @@ def test_live_session_in_browser(page: object) -> None:
         assert result.metrics["cycles"] == 300
         _wait_for_scene(page, live.web_url, n_meshes=11)
         tangent = np.array([1.0, 1.0, 1.0]) / np.sqrt(3.0)
-        p = np.array(result.log.numeric[-1, 2:5])
-        q = result.log.numeric[-1, 14:21]
+        p = np.array(result.log.table.vector("pt")[-1])
+        q = result.log.table.joints[-1]
         z3 = np.zeros(3)
         live.show(CycleState(0.3, 0.0, p, p, p, z3, z3, tangent, q, "auto"))  # drive mark full
         length = MARK_RADIUS * PANEL_SIZE_M

@@ -19,7 +19,7 @@ from meshcat.animation import Animation
 from meshcat.servers.zmqserver import VIEWER_ROOT, create_command
 
 from predforce.errors import ConfigError
-from predforce.runlog import read_log_csv
+from predforce.runlog import read_log_table
 from predforce.scenario import scenario_from_dict
 from predforce.viz.cycle_state import CycleState
 from predforce.viz.scene import Scene
@@ -61,20 +61,14 @@ class RecordingWindow:
 
 def states_from_log(run_dir: Path) -> list[CycleState]:
     """Every cycle of ``run_dir/log.csv`` as :class:`CycleState` rows."""
-    columns, values, modes = read_log_csv(run_dir / "log.csv")
-    nq = sum(1 for c in columns if c[0] == "q" and c[1:].isdigit())
-
-    def xyz(prefix: str) -> np.ndarray:
-        return np.column_stack([values[f"{prefix}{a}"] for a in "xyz"])
-
-    p_act, p_cmd, p_target = xyz("pt_"), xyz("pc_"), xyz("pd_")
-    force = np.column_stack([values["fx"], values["fy"], values["fz"]])
-    tangent, torque = xyz("tan_"), xyz("torque_")
-    q = np.column_stack([values[f"q{i}"] for i in range(nq)])
+    log, modes = read_log_table(run_dir / "log.csv")
+    p_act, p_cmd, p_target = log.vector("pt"), log.vector("pc"), log.vector("pd")
+    force, tangent, torque = log.vector("f"), log.vector("tan"), log.vector("torque")
+    q, t, s = log.joints, log["t"], log["s"]
     return [
         CycleState(
-            float(values["t"][k]),
-            float(values["s"][k]),
+            float(t[k]),
+            float(s[k]),
             p_act[k],
             p_cmd[k],
             p_target[k],
