@@ -72,8 +72,11 @@ class RunResult:
 
 
 @dataclass
-class _Loop:
-    """The wired parts of one run."""
+class SimulatedSystem:
+    """The wired parts of one run: the world, the controller on board and on the ground,
+    and the two directions of the link. ``simulate(..., prepare=f)`` hands it to ``f``
+    before the first cycle, so a test or a study can replace a part (a frozen downlink, a
+    failing QP) through the objects."""
 
     world: KinematicWorld
     onboard: OnboardLoop
@@ -82,7 +85,9 @@ class _Loop:
     uplink: Link
 
 
-def _wire(scenario: Scenario, setup: RunSetup, source: InputSource | None, watched: bool) -> _Loop:
+def _wire(
+    scenario: Scenario, setup: RunSetup, source: InputSource | None, watched: bool
+) -> SimulatedSystem:
     """Build every part and start it from the grasp at the path's start, at zero force."""
     world = build_world(scenario, setup)
     grasp_point, grasp_rotation = world.state.point, world.grasp_rotation_now()
@@ -97,7 +102,7 @@ def _wire(scenario: Scenario, setup: RunSetup, source: InputSource | None, watch
     )
     first = Telemetry(0.0, grasp_point, grasp_rotation, -scenario.dt_s)
     downlink, uplink = build_links(scenario, first, ground.history.latest)
-    return _Loop(world, onboard, ground, downlink, uplink)
+    return SimulatedSystem(world, onboard, ground, downlink, uplink)
 
 
 def simulate(
@@ -106,6 +111,7 @@ def simulate(
     progress: Callable[[int, int], None] | None = None,
     observer: Callable[[CycleState], None] | None = None,
     source: InputSource | None = None,
+    prepare: Callable[[SimulatedSystem], None] | None = None,
 ) -> RunResult:
     """Run one scenario in closed loop; write log.csv and metrics.json to ``out_dir`` if given.
 
@@ -117,10 +123,13 @@ def simulate(
             inside the control loop).
         source: the manual input source (default: from ``scenario.operator``); a live
             source (a person) paces the loop to the wall clock.
+        prepare: called with the wired :class:`SimulatedSystem` before the first cycle.
     """
     wall_start = time.perf_counter()
     setup = setup_run(scenario)
     loop = _wire(scenario, setup, source, observer is not None)
+    if prepare is not None:
+        prepare(loop)
     out = None if out_dir is None else Path(out_dir)
     record = (  # writes scenario.json now and metrics.json as the run goes
         RunRecord(out, scenario, setup.robot.name, partial(_metrics, scenario, setup))
@@ -162,7 +171,7 @@ def simulate(
 def _run_cycles(
     scenario: Scenario,
     setup: RunSetup,
-    loop: _Loop,
+    loop: SimulatedSystem,
     log: RunLog,
     progress: Callable[[int, int], None] | None,
     observer: Callable[[CycleState], None] | None,
@@ -351,7 +360,7 @@ def _cycle_state(
 
 
 def _run_summary(
-    scenario: Scenario, loop: _Loop, log: RunLog, interrupted: str | None, loop_s: float
+    scenario: Scenario, loop: SimulatedSystem, log: RunLog, interrupted: str | None, loop_s: float
 ) -> dict[str, Any]:
     """The metrics.json entries beyond the contract's metrics."""
     onboard, ground = loop.onboard, loop.ground

@@ -103,8 +103,9 @@ ARMS: dict[str, dict[str, Any]] = {
         },
     },
 }
-RATIO_BOUND = 0.05
-"""normal_force_ratio bound of the closed-loop runs (panda on the same hinge: 0.0070)."""
+RATIO_BOUND = 0.015
+"""normal_force_ratio bound of the closed-loop runs: about 2x the measured 0.0070-0.0073
+(panda on the same hinge: 0.0070)."""
 
 
 def hinge_at_home(robot_field: Any, radius_m: float = 0.1) -> dict[str, Any]:
