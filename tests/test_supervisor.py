@@ -26,7 +26,6 @@ import pytest
 import predforce.build as build
 from predforce.control.assist import StationView
 from predforce.control.devices.base import Buttons, DeviceInput
-from predforce.control.qp import ArmController
 from predforce.control.supervisor import (
     CAUSES,
     PROFILES,
@@ -42,7 +41,7 @@ from predforce.control.supervisor import (
 from predforce.control.switch import SwitchState
 from predforce.errors import ConfigError
 from predforce.scenario import load_scenario, scenario_from_dict, scenario_to_dict
-from predforce.simulation import simulate
+from predforce.simulation import SimulatedSystem, simulate
 
 Q_MIN, Q_MAX = -np.ones(3), np.ones(3)
 
@@ -184,26 +183,47 @@ def test_jammed_truss_force_spike_relaxes_and_hands_over_to_manual() -> None:
     assert any(tr["state"] == "safety" for tr in result.metrics["switch_transitions"])
 
 
-def test_frozen_measurement_stream_holds_the_command(monkeypatch) -> None:
-    class FrozenDownlink(build.Link):
-        created = 0
+def _freeze_downlink_at(t_freeze_s: float):
+    """A ``prepare`` hook: from ``t_freeze_s`` on, the downlink delivers nothing new."""
 
-        def __init__(self, *args, **kwargs) -> None:
-            super().__init__(*args, **kwargs)
-            FrozenDownlink.created += 1
-            self.frozen = FrozenDownlink.created == 1  # the first link is the downlink
-            self.held = None
+    def prepare(system: SimulatedSystem) -> None:
+        downlink, held = system.downlink, {}
+        receive = downlink.receive
 
-        def receive(self, t_s: float):
-            item = super().receive(t_s)
-            if self.frozen and t_s >= 1.0:
-                return self.held
-            self.held = item
-            return item
+        def frozen_receive(t_s: float):
+            if t_s < t_freeze_s:
+                held["item"] = receive(t_s)
+            return held["item"]
 
-    monkeypatch.setattr(build, "Link", FrozenDownlink)
+        downlink.receive = frozen_receive  # type: ignore[method-assign]
+
+    return prepare
+
+
+def _failing_qp(start: int, count: int):
+    """A ``prepare`` hook: the arm's QP fails on cycles ``start .. start + count - 1``."""
+
+    def prepare(system: SimulatedSystem) -> None:
+        arm = system.onboard.arm
+        step, clock = arm.step, {"k": 0}
+
+        def failing_step(q, p, rotation, dt_s):
+            result = step(q, p, rotation, dt_s)
+            clock["k"] += 1
+            if start <= clock["k"] < start + count:
+                zero = np.zeros_like(result.v)
+                return result._replace(v=zero, status="infeasible", success=False)
+            return result
+
+        arm.step = failing_step  # type: ignore[method-assign]
+
+    return prepare
+
+
+def test_frozen_measurement_stream_holds_the_command() -> None:
     scenario = _scenario()
-    result = simulate(scenario, source=_Pusher(_tangent0(scenario), 0.0))
+    pusher = _Pusher(_tangent0(scenario), 0.0)
+    result = simulate(scenario, source=pusher, prepare=_freeze_downlink_at(1.0))
     rows = _event_rows(result, "stale_measurement")
     assert len(rows) == 1
     t = result.log.column("t")
@@ -214,20 +234,10 @@ def test_frozen_measurement_stream_holds_the_command(monkeypatch) -> None:
     assert result.metrics["supervisor_events"][0]["cause"] == "stale_measurement"
 
 
-def test_qp_failure_holds_the_command(monkeypatch) -> None:
-    original = ArmController.step
-    clock = {"k": 0}
-
-    def failing_step(self, q, p, rotation, dt_s):
-        result = original(self, q, p, rotation, dt_s)
-        clock["k"] += 1
-        if 1000 <= clock["k"] < 1020:
-            return result._replace(v=np.zeros_like(result.v), status="infeasible", success=False)
-        return result
-
-    monkeypatch.setattr(ArmController, "step", failing_step)
+def test_qp_failure_holds_the_command() -> None:
     scenario = _scenario()
-    result = simulate(scenario, source=_Pusher(_tangent0(scenario), 0.0))
+    pusher = _Pusher(_tangent0(scenario), 0.0)
+    result = simulate(scenario, source=pusher, prepare=_failing_qp(1000, 20))
     rows = _event_rows(result, "qp_failure")
     assert len(rows) == 1  # one failure episode of 20 cycles, one event
     first = rows[0]
@@ -348,26 +358,11 @@ def test_relax_caps_the_force_at_a_low_limit_in_auto() -> None:
     assert all(force[end - 1] < 2.0 for _, end in relax)  # release_ratio 0.5 of 4 N
 
 
-def _failing_qp(monkeypatch, start: int, count: int) -> None:
-    original = ArmController.step
-    clock = {"k": 0}
-
-    def failing_step(self, q, p, rotation, dt_s):
-        result = original(self, q, p, rotation, dt_s)
-        clock["k"] += 1
-        if start <= clock["k"] < start + count:
-            return result._replace(v=np.zeros_like(result.v), status="infeasible", success=False)
-        return result
-
-    monkeypatch.setattr(ArmController, "step", failing_step)
-
-
 @pytest.mark.parametrize("mode", ["auto", "hybrid"])
-def test_qp_failure_hold_keeps_the_arm_command(monkeypatch, mode: str) -> None:
-    _failing_qp(monkeypatch, 500, 30)
+def test_qp_failure_hold_keeps_the_arm_command(mode: str) -> None:
     scenario = load_scenario().with_overrides(mode=mode, duration_s=0.8)
     source = _Pusher(_tangent0(scenario), 0.3) if mode == "hybrid" else None
-    result = simulate(scenario, source=source)
+    result = simulate(scenario, source=source, prepare=_failing_qp(500, 30))
     hold = _episodes(result.log.column("sup_action") == Action.HOLD)
     assert len(hold) == 1
     first, end = hold[0]
