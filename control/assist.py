@@ -26,6 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from predforce.control.delay import (
     AdmittanceFit,
@@ -60,7 +61,7 @@ class DeviceMapping:
 
     def __init__(
         self,
-        axis: np.ndarray = (0.0, 0.0, 1.0),
+        axis: ArrayLike = (0.0, 0.0, 1.0),
         angle_rad: float = 0.0,
         rate_rad_per_s: float = 0.0,
     ) -> None:

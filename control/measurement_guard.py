@@ -96,6 +96,7 @@ class MeasurementGuard:
         """
         reason, p = self._reason(t_s, point)
         if reason is None:
+            assert p is not None  # an accepted sample always comes with its point
             self.accepted += 1
             self._last_t_s = float(t_s)
             self._last_point = p.copy() if p is point else p

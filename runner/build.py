@@ -375,7 +375,7 @@ def build_source(scenario: Scenario, source: InputSource | None) -> InputSource 
         return None
     if source is None:
         source = make_source(scenario, np.random.default_rng([scenario.seed, 2]))
-        if scenario.mode == "hybrid" and scenario.operator in OPERATOR_MODELS:
+        if scenario.mode == "hybrid" and isinstance(source, (AssistedOperator, UnassistedOperator)):
             source = HybridOperator(source, scenario.target_force_n / scenario.stiffness_n_per_m)
     disconnect_at_s = scenario.faults.device_disconnect_at_s
     if disconnect_at_s is not None:

@@ -28,6 +28,7 @@ import numpy as np
 from predforce.control.rule import decompose
 from predforce.viz.shapes import (
     OKABE_ITO,
+    SceneNode,
     add_arrow,
     add_text,
     material,
@@ -131,7 +132,7 @@ class OverlayPanel:
         self.torque_ref_n_m = torque_ref_n_m
         self.device_rotation = np.eye(3) if device_rotation is None else device_rotation
 
-    def draw(self, vis: object) -> None:
+    def draw(self, vis: SceneNode) -> None:
         """Draw the static parts: plates, device axes, titles, empty marks."""
         s = self.size_m
         root = vis[self.path]
@@ -164,7 +165,7 @@ class OverlayPanel:
             panel_name = "rotation" if mark == "torque_cancel" else "translation"
             add_arrow(root[panel_name]["device"][mark], colour, lit=False)
 
-    def update(self, vis: object, marks: AssistMarks, readouts: bool = True) -> None:
+    def update(self, vis: SceneNode, marks: AssistMarks, readouts: bool = True) -> None:
         """Pose the marks (live visualizer or animation frame); rewrite the readouts."""
         root = vis[self.path]
         radius = MARK_RADIUS * self.size_m
@@ -182,7 +183,7 @@ class OverlayPanel:
         if readouts:
             self._readouts(root, marks)
 
-    def _readouts(self, root: object, marks: AssistMarks) -> None:
+    def _readouts(self, root: SceneNode, marks: AssistMarks) -> None:
         lines = {
             "translation": (
                 f"F along {marks.force_along_n:6.2f} N",

@@ -28,6 +28,7 @@ from predforce.viz.cycle_state import CycleState
 from predforce.viz.overlay import OverlayPanel, assist_marks
 from predforce.viz.shapes import (
     OKABE_ITO,
+    SceneNode,
     add_arrow,
     add_text,
     material,
@@ -146,7 +147,7 @@ class Scene:
         return cls(robot, true_path, scenario.stiffness_n_per_m, scenario.target_force_n)
 
     # ------------------------------------------------------------------ static
-    def draw(self, vis: object) -> None:
+    def draw(self, vis: SceneNode) -> None:
         """Send the static scene (robot meshes, satellite, ghost, legend, overlay)."""
         root = vis[ROOT]
         root.set_transform(translation(-self.view.focus))
@@ -175,7 +176,7 @@ class Scene:
         self._draw_legend(root["legend"])
         self.overlay.draw(vis)
 
-    def _draw_satellite(self, node: object) -> None:
+    def _draw_satellite(self, node: SceneNode) -> None:
         geometry = self.geometry
         T = translation(geometry.bus_center)
         T[:3, :3] = geometry.bus_rotation
@@ -187,7 +188,7 @@ class Scene:
         for i, (a, b) in enumerate(geometry.members):
             _cylinder(node["truss"][f"m{i}"], a, b, MEMBER_RADIUS_M, 0x6B6B6B)
 
-    def _draw_legend(self, node: object) -> None:
+    def _draw_legend(self, node: SceneNode) -> None:
         work = self.path.points(np.linspace(0.0, self.path.length_m, 50)).mean(axis=0)
         facing = self.view.facing(work)
         center = work - 0.45 * facing[:, 0] + np.array([0.0, 0.0, 0.2])
@@ -203,7 +204,7 @@ class Scene:
             add_text(row["text"], text, 0.12, 0.12)
 
     # ------------------------------------------------------------------ moving
-    def update(self, vis: object, state: CycleState, readouts: bool = True) -> None:
+    def update(self, vis: SceneNode, state: CycleState, readouts: bool = True) -> None:
         """Pose the moving parts for one cycle (live visualizer or animation frame)."""
         root = vis[ROOT]
         self._update_robot(vis, state.q)
@@ -234,20 +235,20 @@ class Scene:
         )
         self.overlay.update(vis, marks, readouts=readouts)
 
-    def _update_robot(self, vis: object, q: np.ndarray) -> None:
+    def _update_robot(self, vis: SceneNode, q: np.ndarray) -> None:
         model, data = self.robot.model, self._data
         pin.forwardKinematics(model, data, q)
         pin.updateGeometryPlacements(model, data, self._visual_model, self._visual_data)
         for name, placement in zip(self._node_names, self._visual_data.oMg, strict=True):
             set_pose(vis[name], placement.homogeneous)
 
-    def draw_travelled(self, vis: object, points: np.ndarray) -> None:
+    def draw_travelled(self, vis: SceneNode, points: np.ndarray) -> None:
         """Draw the path travelled so far through ``points`` (n, 3) [m]."""
         if len(points) >= 2:
             vis[ROOT]["travelled"].set_object(_line(points, OKABE_ITO["black"]))
 
     @staticmethod
-    def set_overlay_visible(vis: object, visible: bool) -> None:
+    def set_overlay_visible(vis: SceneNode, visible: bool) -> None:
         """Show or hide the assist overlay."""
         vis[OVERLAY].set_property("visible", visible)
 
@@ -265,7 +266,7 @@ def _line(points: np.ndarray, colour: int, opacity: float = 1.0) -> g.Line:
     return g.Line(g.PointsGeometry(np.asarray(points, float).T), material_)
 
 
-def _cylinder(node: object, a: np.ndarray, b: np.ndarray, radius: float, colour: int) -> None:
+def _cylinder(node: SceneNode, a: np.ndarray, b: np.ndarray, radius: float, colour: int) -> None:
     """A cylinder from ``a`` to ``b`` [m] (meshcat cylinders run along +Y)."""
     length = float(np.linalg.norm(b - a))
     node.set_object(g.Cylinder(length, radius), material(colour))

@@ -9,6 +9,8 @@ live visualizer (a scaled 4x4 transform) and to a frame of a ``meshcat.animation
 
 from __future__ import annotations
 
+from typing import Any, Protocol
+
 import meshcat.geometry as g
 import numpy as np
 from meshcat.animation import AnimationFrameVisualizer
@@ -25,6 +27,21 @@ OKABE_ITO = {
     "reddish_purple": 0xCC79A7,
 }
 
+
+
+class SceneNode(Protocol):
+    """A node of a meshcat scene tree: a live ``meshcat.Visualizer`` (or a child of one,
+    ``vis["a/b"]``) or a frame of a ``meshcat.animation`` (``AnimationFrameVisualizer``)."""
+
+    def __getitem__(self, path: str) -> SceneNode: ...
+
+    def set_object(self, geometry: Any, material: Any = None) -> Any: ...
+
+    def set_transform(self, matrix: np.ndarray) -> Any: ...
+
+    def set_property(self, key: str, *values: Any) -> Any: ...
+
+
 ARROW_HEAD_FRACTION = 0.3
 """Fraction of an arrow's length taken by its cone."""
 
@@ -38,7 +55,7 @@ def material(colour: int, lit: bool = True, opacity: float = 1.0) -> g.Material:
     return kind(color=colour, opacity=opacity, transparent=opacity < 1.0)
 
 
-def add_arrow(node: object, colour: int, lit: bool = True, opacity: float = 1.0) -> None:
+def add_arrow(node: SceneNode, colour: int, lit: bool = True, opacity: float = 1.0) -> None:
     """Draw a unit arrow from the node's origin along its +Y axis."""
     head = ARROW_HEAD_FRACTION
     radius = ARROW_RADIUS_FRACTION * (1.6 if opacity < 1.0 else 1.0)  # a translucent sheath
@@ -50,7 +67,7 @@ def add_arrow(node: object, colour: int, lit: bool = True, opacity: float = 1.0)
     node["head"].set_transform(translation(np.array([0.0, shaft + 0.5 * head, 0.0])))
 
 
-def add_text(node: object, text: str, width_m: float, height_m: float) -> None:
+def add_text(node: SceneNode, text: str, width_m: float, height_m: float) -> None:
     """A one-line text plane (black, unlit) in the node's XY plane, facing +Z."""
     texture = TextTexture(text, font_size=48)
     text_material = g.MeshBasicMaterial(map=texture, transparent=True, alphaTest=0.3)
@@ -76,7 +93,7 @@ def rotation_y_to(direction: np.ndarray) -> np.ndarray:
     return np.column_stack([x, y, np.cross(x, y)])
 
 
-def set_pose(node: object, transform: np.ndarray, scale: float = 1.0) -> None:
+def set_pose(node: SceneNode, transform: np.ndarray, scale: float = 1.0) -> None:
     """Set a node's rigid pose and uniform scale, live or in an animation frame."""
     if isinstance(node, AnimationFrameVisualizer):
         node.set_transform(transform)
@@ -87,7 +104,7 @@ def set_pose(node: object, transform: np.ndarray, scale: float = 1.0) -> None:
     node.set_transform(scaled)
 
 
-def set_arrow(node: object, origin: np.ndarray, vector: np.ndarray) -> None:
+def set_arrow(node: SceneNode, origin: np.ndarray, vector: np.ndarray) -> None:
     """Pose an :func:`add_arrow` arrow from ``origin`` to ``origin + vector`` [m]."""
     T = translation(origin)
     T[:3, :3] = rotation_y_to(vector)

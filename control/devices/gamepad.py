@@ -21,6 +21,7 @@ stick is back within the dead zone, so a held stick cannot make the command jump
 from __future__ import annotations
 
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -33,6 +34,9 @@ from predforce.control.devices.base import (
     sanitize,
     zero_input,
 )
+
+if TYPE_CHECKING:
+    from pygame.joystick import JoystickType
 
 AXIS_MAP = ((0, 0, 1.0), (1, 1, -1.0), (3, 2, -1.0), (2, 5, -1.0))
 """(SDL axis, device axis index in AXES, sign)."""
@@ -59,7 +63,7 @@ class Gamepad(InputDevice):
         pygame.joystick.init()
         self.dead_zone = dead_zone
         self.index = index
-        self._joystick = None
+        self._joystick: JoystickType | None = None
         self._armed = False
         self._connect()
 
@@ -71,7 +75,7 @@ class Gamepad(InputDevice):
             self._armed = False
 
     @staticmethod
-    def _raw(pad: object) -> tuple[np.ndarray, Buttons]:
+    def _raw(pad: JoystickType) -> tuple[np.ndarray, Buttons]:
         values = np.zeros(6)
         for sdl_axis, axis, sign in AXIS_MAP:
             if sdl_axis < pad.get_numaxes():
