@@ -18,8 +18,7 @@ import math
 
 import numpy as np
 
-from predforce.control.tangent.base import as_vector3
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_number, check_vector
 
 _F64 = np.dtype(np.float64)
 
@@ -35,14 +34,6 @@ def alpha_beta_gains(
     return alpha, beta
 
 
-def _number(name: str, value: object, *, positive: bool) -> float:
-    real = isinstance(value, (int, float, np.integer, np.floating))
-    number = float(value) if real and not isinstance(value, (bool, np.bool_)) else math.nan
-    if not (math.isfinite(number) and (number > 0.0 if positive else number >= 0.0)):
-        raise ConfigError(name, value, "must be finite and " + ("> 0" if positive else ">= 0"))
-    return number
-
-
 class PointFilter:
     """Filters the measured point; a pass-through when the noise level is zero.
 
@@ -56,11 +47,11 @@ class PointFilter:
     """
 
     def __init__(self, dt_s: float, noise_m: float, acceleration_m_per_s2: float = 0.1) -> None:
-        noise_m = _number("measurement_noise_m", noise_m, positive=False)
-        acceleration_m_per_s2 = _number(
+        noise_m = check_number("measurement_noise_m", noise_m)
+        acceleration_m_per_s2 = check_number(
             "acceleration_m_per_s2", acceleration_m_per_s2, positive=True
         )
-        dt_s = _number("dt_s", dt_s, positive=True)
+        dt_s = check_number("dt_s", dt_s, positive=True)
         self.dt_s = dt_s
         self.enabled = noise_m > 0.0
         self.alpha, self.beta = (
@@ -76,11 +67,11 @@ class PointFilter:
 
         Raises:
             ConfigError: ``p_meas`` not a finite 3-vector (see
-                :func:`~predforce.control.tangent.base.as_vector3`); the filter state is
+                :func:`~predforce.errors.check_vector`); the filter state is
                 left as it was.
         """
         if not (type(p_meas) is np.ndarray and p_meas.dtype is _F64 and p_meas.shape == (3,)):
-            p_meas = as_vector3("p_meas", p_meas)
+            p_meas = check_vector("p_meas", p_meas)
         x, y, z = p_meas.tolist()
         if not math.isfinite(x + y + z) and not (
             math.isfinite(x) and math.isfinite(y) and math.isfinite(z)

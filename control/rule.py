@@ -30,8 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from predforce.control.tangent.base import as_vector3
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_number, check_vector
 
 _F64 = np.dtype(np.float64)
 _SHAPE3 = (3,)
@@ -49,26 +48,7 @@ def _vector(name: str, value: object) -> np.ndarray:
     """
     if type(value) is np.ndarray and value.dtype is _F64 and value.shape == _SHAPE3:
         return value
-    return as_vector3(name, value)
-
-
-def _finite(name: str, value: object, values: tuple[float, ...]) -> None:
-    for x in values:
-        if not math.isfinite(x):
-            raise ConfigError(name, value, "must be finite")
-
-
-def _scalar(name: str, value: object, *, positive: bool = False, allow_inf: bool = False) -> float:
-    """A real number >= 0 (> 0 with ``positive``), finite unless ``allow_inf``."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
-        raise ConfigError(name, value, "must be a real number")
-    if isinstance(value, np.complexfloating):
-        raise ConfigError(name, value, "must be a real number")
-    x = float(value)
-    if x != x or (x == math.inf and not allow_inf) or x < 0.0 or (positive and x == 0.0):
-        bound = "> 0" if positive else ">= 0"
-        raise ConfigError(name, value, f"must be finite and {bound}")
-    return x
+    return check_vector(name, value)
 
 
 def _tangent(name: str, value: object) -> tuple[np.ndarray, tuple[float, float, float]]:
@@ -77,7 +57,7 @@ def _tangent(name: str, value: object) -> tuple[np.ndarray, tuple[float, float, 
     tx, ty, tz = values = array.tolist()
     norm2 = tx * tx + ty * ty + tz * tz
     if not (abs(norm2 - 1.0) <= UNIT_TOLERANCE or norm2 == 0.0):
-        _finite(name, value, values)
+        check_vector(name, value)  # names NaN and inf
         raise ConfigError(name, value, "must be a unit vector (or zero: no estimate yet)")
     return array, values
 
@@ -101,21 +81,13 @@ def _rotation(value: object, name: str = "rotation_to") -> tuple[np.ndarray, lis
     if type(value) is np.ndarray and value.dtype is _F64 and value.shape == _SHAPE33:
         matrix = value
     else:
-        try:
-            raw = np.asarray(value)
-        except (TypeError, ValueError):
-            raise ConfigError(name, value, "must be a 3x3 rotation matrix") from None
-        if raw.dtype.kind not in "fiu" or raw.shape != _SHAPE33:
-            raise ConfigError(
-                name, value, f"must be a 3x3 rotation matrix, got {raw.dtype} {raw.shape}"
-            )
-        matrix = raw.astype(np.float64)
+        matrix = check_vector(name, value, _SHAPE33)
     rows = matrix.tolist()
     (a, b, c), (d, e, f), (g, h, i) = rows
     frobenius = a * a + b * b + c * c + d * d + e * e + f * f + g * g + h * h + i * i
     det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
     if not (abs(frobenius - 3.0) <= UNIT_TOLERANCE and abs(det - 1.0) <= UNIT_TOLERANCE):
-        _finite(name, value, (frobenius, det))
+        check_vector(name, value, _SHAPE33)  # names NaN and inf
         raise ConfigError(
             name, value, f"must be a rotation matrix (|R|^2 = {frobenius:.6g}, det = {det:.6g})"
         )
@@ -143,10 +115,10 @@ def decompose(d: np.ndarray, tangent: np.ndarray) -> Decomposition:
     """
     d = _vector("d", d)
     tangent, (tx, ty, tz) = _tangent("tangent", tangent)
-    dx, dy, dz = values = d.tolist()
+    dx, dy, dz = d.tolist()
     along_m = dx * tx + dy * ty + dz * tz
     if not math.isfinite(along_m):
-        _finite("d", d, values)
+        check_vector("d", d)
     d_tan = along_m * tangent
     return Decomposition(d=d, d_tan=d_tan, d_cross=d - d_tan, along_m=along_m)
 
@@ -168,14 +140,14 @@ def target_command(
     else:
         offset = -1.0
     if not 0.0 <= offset < math.inf:  # (rare) check which, and why
-        force = _scalar("target_force_n", target_force_n)
-        offset = force / _scalar("stiffness_n_per_m", stiffness_n_per_m, positive=True)
+        force = check_number("target_force_n", target_force_n)
+        offset = force / check_number("stiffness_n_per_m", stiffness_n_per_m, positive=True)
         if not math.isfinite(offset):
             raise ConfigError("stiffness_n_per_m", stiffness_n_per_m, "too small for the force")
     _, (tx, ty, tz) = _tangent("tangent", tangent)
-    px, py, pz = values = _vector("p_act", p_act).tolist()
+    px, py, pz = _vector("p_act", p_act).tolist()
     if not math.isfinite(px + py + pz):
-        _finite("p_act", p_act, values)
+        check_vector("p_act", p_act)
     return np.array([px + offset * tx, py + offset * ty, pz + offset * tz])
 
 
@@ -188,11 +160,11 @@ def step_toward(p_from: np.ndarray, p_to: np.ndarray, max_step_m: float) -> np.n
         ConfigError: a point not a finite 3-vector, ``max_step_m`` not a number >= 0.
     """
     if not (type(p_from) is np.ndarray and p_from.dtype is _F64 and p_from.shape == _SHAPE3):
-        p_from = as_vector3("p_from", p_from)
+        p_from = check_vector("p_from", p_from)
     if not (type(p_to) is np.ndarray and p_to.dtype is _F64 and p_to.shape == _SHAPE3):
-        p_to = as_vector3("p_to", p_to)
+        p_to = check_vector("p_to", p_to)
     if type(max_step_m) is not float:
-        max_step_m = _scalar("max_step_m", max_step_m, allow_inf=True)
+        max_step_m = check_number("max_step_m", max_step_m, allow_inf=True)
     delta = p_to - p_from
     dist = float(np.sqrt(delta @ delta))
     if dist <= max_step_m:
@@ -200,10 +172,10 @@ def step_toward(p_from: np.ndarray, p_to: np.ndarray, max_step_m: float) -> np.n
     # Also reached with NaN or inf in the points or the limit. A finite distance means
     # finite points (inf - x is inf or NaN).
     if not math.isfinite(dist):
-        _finite("p_from", p_from, p_from.tolist())
-        _finite("p_to", p_to, p_to.tolist())
+        check_vector("p_from", p_from)
+        check_vector("p_to", p_to)
     if not max_step_m >= 0.0:
-        _scalar("max_step_m", max_step_m)
+        check_number("max_step_m", max_step_m, allow_inf=True)
     return p_from + delta * (max_step_m / dist)
 
 
@@ -237,7 +209,7 @@ def turn_toward(
     ):
         rotation_from = check_rotation("rotation_from", rotation_from)
     if type(max_turn_rad) is not float or not max_turn_rad >= 0.0:
-        max_turn_rad = _scalar("max_turn_rad", max_turn_rad, allow_inf=True)
+        max_turn_rad = check_number("max_turn_rad", max_turn_rad, allow_inf=True)
     # cos(angle) = (trace(to from^T) - 1) / 2, and trace(A B^T) = sum(A * B): the common
     # case (within the limit) costs one dot product. NaN or inf fail both tests.
     trace = float(np.vdot(rotation_to, rotation_from))

@@ -56,16 +56,15 @@ from __future__ import annotations
 
 import functools
 import math
-import numbers
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
 import pinocchio as pin
 
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_finite, check_number, check_vector
 
 DEFAULT_VELOCITY_LIMIT_RAD_PER_S: float = 1.0
 """Joint velocity limit used where the URDF gives none (0, inf or NaN) [rad/s]."""
@@ -102,16 +101,6 @@ def _check_name_list(value: Any, field_name: str) -> tuple[str, ...]:
     return tuple(value)
 
 
-def _check_real(value: Any, field_name: str, positive: bool = False) -> float:
-    """A finite real number (not a bool), > 0 with ``positive``, or ConfigError."""
-    if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)):
-        raise ConfigError(field_name, value, "must be a number")
-    number = float(value)
-    if not math.isfinite(number) or (positive and number <= 0.0):
-        raise ConfigError(field_name, value, "must be finite" + (" and > 0" if positive else ""))
-    return number
-
-
 def _check_joint_values(value: Any, field_name: str, positive: bool) -> dict[str, float]:
     """``{joint name: number}`` with string keys and finite (positive) numbers."""
     if not isinstance(value, Mapping):
@@ -120,7 +109,10 @@ def _check_joint_values(value: Any, field_name: str, positive: bool) -> dict[str
     for key, number in value.items():
         if not isinstance(key, str):
             raise ConfigError(field_name, key, "joint names must be strings")
-        result[key] = _check_real(number, f"{field_name}.{key}", positive)
+        name = f"{field_name}.{key}"
+        result[key] = (
+            check_number(name, number, positive=True) if positive else check_finite(name, number)
+        )
     return result
 
 
@@ -130,7 +122,7 @@ def _check_limit(value: Any, field_name: str) -> LimitOverride:
         return None
     if isinstance(value, Mapping):
         return _check_joint_values(value, field_name, positive=True)
-    return _check_real(value, field_name, positive=True)
+    return check_number(field_name, value, positive=True)
 
 
 @dataclass(frozen=True)
@@ -300,7 +292,7 @@ PRESETS: dict[str, ArmSpec] = {
 ROBOT_NAMES: tuple[str, ...] = tuple(PRESETS)
 """Names of the presets."""
 
-RobotLike = str | Mapping[str, Any] | ArmSpec | pin.Model
+RobotLike: TypeAlias = str | Mapping[str, Any] | ArmSpec | pin.Model
 """What :func:`load_robot` accepts."""
 
 
@@ -426,12 +418,7 @@ class Robot:
                 finite number >= 0.
         """
         q_checked = _as_configuration(q, self.nq, "q")
-        if (
-            isinstance(tol_rad, (bool, np.bool_))
-            or not isinstance(tol_rad, (int, float, np.integer, np.floating))
-            or not (np.isfinite(tol_rad) and tol_rad >= 0.0)
-        ):
-            raise ConfigError("tol_rad", tol_rad, "must be a finite number >= 0")
+        tol_rad = check_number("tol_rad", tol_rad)
         return bool(
             np.all(q_checked >= self.q_min - tol_rad) and np.all(q_checked <= self.q_max + tol_rad)
         )
@@ -451,7 +438,7 @@ class Robot:
             return q.copy()
         positions = q[..., np.maximum(self.dof_q_index, 0)]
         for dof in np.flatnonzero(self.continuous):
-            start = int(self.model.idx_qs[self._joint_of_dof(dof)])
+            start = int(self.model.idx_qs[self._joint_of_dof(int(dof))])
             positions[..., dof] = np.arctan2(q[..., start + 1], q[..., start])
         return positions
 
@@ -481,22 +468,19 @@ class Robot:
 
 
 def _as_configuration(q: object, nq: int, field_name: str) -> np.ndarray:
-    """Convert ``q`` to a finite float64 vector of length ``nq`` or raise ConfigError.
+    """``q`` itself if it is a finite float64 vector of length ``nq``, else a checked copy
+    (:func:`~predforce.errors.check_vector`) or ConfigError.
 
     Integers are fine; strings, bools, complex numbers and objects are not.
     """
-    try:
-        raw = q if isinstance(q, np.ndarray) else np.asarray(q)
-    except (TypeError, ValueError) as exc:  # e.g. a ragged list
-        raise ConfigError(field_name, q, f"must be a numeric vector of length {nq}") from exc
-    if raw.dtype.kind not in "fiu":
-        raise ConfigError(field_name, q, f"must be a numeric vector of length {nq}")
-    arr = raw.astype(np.float64, copy=False)
-    if arr.shape != (nq,):
-        raise ConfigError(field_name, q, f"must have shape ({nq},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ConfigError(field_name, q, "must be finite")
-    return arr
+    if (
+        type(q) is np.ndarray
+        and q.dtype == np.float64
+        and q.shape == (nq,)
+        and np.isfinite(q).all()
+    ):
+        return q
+    return check_vector(field_name, q, (nq,))
 
 
 # ----------------------------------------------------------------------------- sources

@@ -17,7 +17,7 @@ from typing import Any
 import yaml
 
 from predforce.control.tangent import make_estimator
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_in_range
 from predforce.robots.arm import ROBOT_NAMES, arm_spec, load_robot
 from predforce.robots.paths import path_from_spec
 from predforce.worlds.model_error import perturb_path_spec
@@ -207,36 +207,11 @@ _OPTIONAL_NUMBERS: dict[str, tuple[float, float, bool]] = {
 }
 
 
-def _number(value: Any, name: str, lo: float, hi: float, lo_exclusive: bool) -> float:
-    if isinstance(value, str) and _reads_as_number(value):
-        raise ConfigError(
-            name, value, "must be a number, not text (YAML reads 1e3 as text: write 1.0e+3)"
-        )
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(name, value, "must be a number")
-    number = float(value)
-    if not math.isfinite(number):
-        raise ConfigError(name, value, "must be finite")
-    if number < lo or (lo_exclusive and number == lo) or number > hi:
-        bound = f"> {lo:g}" if lo_exclusive else f">= {lo:g}"
-        raise ConfigError(name, value, f"must be {bound} and <= {hi:g}")
-    return number
-
-
-def _reads_as_number(text: str) -> bool:
-    """Whether ``text`` is a finite number that YAML 1.1 read as a string (``1e3``, ``1.0e3``:
-    a float needs a dot and a signed exponent, ``1.0e+3``)."""
-    try:
-        return math.isfinite(float(text))
-    except ValueError:
-        return False
-
-
 def _vector3(value: Any, name: str) -> tuple[float, float, float]:
     if not isinstance(value, (list, tuple)) or len(value) != 3:
         raise ConfigError(name, value, "must be a list of 3 numbers")
     return tuple(  # type: ignore[return-value]
-        _number(v, f"{name}[{i}]", -1e6, 1e6, False) for i, v in enumerate(value)
+        check_in_range(f"{name}[{i}]", v, -1e6, 1e6) for i, v in enumerate(value)
     )
 
 
@@ -256,11 +231,11 @@ def _model_error(value: Any) -> ModelError:
                 f"model_error.{key}", value[key], f"unknown key; valid: {sorted(known)}"
             )
     return ModelError(
-        axis_tilt_deg=_number(
-            value.get("axis_tilt_deg", 0.0), "model_error.axis_tilt_deg", -45, 45, False
+        axis_tilt_deg=check_in_range(
+            "model_error.axis_tilt_deg", value.get("axis_tilt_deg", 0.0), -45, 45
         ),
-        radius_error_ratio=_number(
-            value.get("radius_error_ratio", 0.0), "model_error.radius_error_ratio", -0.9, 10, False
+        radius_error_ratio=check_in_range(
+            "model_error.radius_error_ratio", value.get("radius_error_ratio", 0.0), -0.9, 10
         ),
         offset_m=_vector3(value.get("offset_m", [0.0, 0.0, 0.0]), "model_error.offset_m"),
     )
@@ -290,10 +265,10 @@ def _faults(value: Any) -> Faults:
     kwargs: dict[str, Any] = {}
     for name, (lo, hi, excl) in _FAULT_NUMBERS.items():
         if name in value:
-            kwargs[name] = _number(value[name], f"faults.{name}", lo, hi, excl)
+            kwargs[name] = check_in_range(f"faults.{name}", value[name], lo, hi, lo_exclusive=excl)
     for name, (lo, hi, excl) in _FAULT_OPTIONAL_NUMBERS.items():
         if value.get(name) is not None:
-            kwargs[name] = _number(value[name], f"faults.{name}", lo, hi, excl)
+            kwargs[name] = check_in_range(f"faults.{name}", value[name], lo, hi, lo_exclusive=excl)
     if "freeze_kind" in value:
         kwargs["freeze_kind"] = _choice(value["freeze_kind"], "faults.freeze_kind", FREEZE_KINDS)
     if "start" in value:
@@ -345,10 +320,10 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     kwargs: dict[str, Any] = {"path": dict(data["path"])}
     for name, (lo, hi, excl) in _SIMPLE_NUMBERS.items():
         if name in data:
-            kwargs[name] = _number(data[name], name, lo, hi, excl)
+            kwargs[name] = check_in_range(name, data[name], lo, hi, lo_exclusive=excl)
     for name, (lo, hi, excl) in _OPTIONAL_NUMBERS.items():
         if data.get(name) is not None:
-            kwargs[name] = _number(data[name], name, lo, hi, excl)
+            kwargs[name] = check_in_range(name, data[name], lo, hi, lo_exclusive=excl)
     if "supervisor_profile" in data:
         kwargs["supervisor_profile"] = _choice(
             data["supervisor_profile"], "supervisor_profile", SUPERVISOR_PROFILES
@@ -375,7 +350,8 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
                 "set it as the scenario's initial_tangent",
             )
         kwargs["estimator_params"] = {
-            str(k): _number(v, f"estimator_params.{k}", 0.0, 10.0, True) for k, v in params.items()
+            str(k): check_in_range(f"estimator_params.{k}", v, 0.0, 10.0, lo_exclusive=True)
+            for k, v in params.items()
         }
     if "solver" in data:
         kwargs["solver"] = _choice(data["solver"], "solver", SOLVERS)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -177,14 +178,14 @@ def test_a_model_error_that_makes_a_kink_is_rejected_at_load() -> None:
 def test_a_number_yaml_reads_as_text_gets_a_hint(tmp_path: Path) -> None:
     path_line = "path: {type: slide, start: [0.4, 0, 0.3], direction: [0, 1, 0], length_m: 0.2}\n"
     bad = tmp_path / "bad.yaml"
-    for line, field in [
-        ("target_force_n: 1e1", "target_force_n"),
-        ("target_force_n: 1.0e1", "target_force_n"),
-        ("estimator_params: {window_m: 5e-2}", "estimator_params.window_m"),
-        ("initial_tangent: [0, 1e0, 0]", "initial_tangent[1]"),
+    for line, field, fixed in [
+        ("target_force_n: 1e1", "target_force_n", "1.0e+1"),
+        ("target_force_n: 1.0e1", "target_force_n", "1.0e+1"),
+        ("estimator_params: {window_m: 5e-2}", "estimator_params.window_m", "5.0e-2"),
+        ("initial_tangent: [0, 1e0, 0]", "initial_tangent[1]", "1.0e+0"),
     ]:
         bad.write_text(path_line + line + "\n")
-        with pytest.raises(ConfigError, match=r"not text .*write 1\.0e\+3") as info:
+        with pytest.raises(ConfigError, match=rf"not text .*write {re.escape(fixed)}\)") as info:
             load_scenario(bad)
         assert info.value.field == field
     good = tmp_path / "good.yaml"

@@ -24,8 +24,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from predforce.errors import ConfigError
-from predforce.robots.paths.path import ConstraintPath, FloatArray, as_finite_float
+from predforce.errors import ConfigError, check_finite, check_number, check_vector
+from predforce.robots.paths.path import ConstraintPath, FloatArray
 
 
 class PlantState(NamedTuple):
@@ -56,19 +56,12 @@ class PlantState(NamedTuple):
 
 
 def _as_wrench_part(value: Any, field: str) -> FloatArray:
-    if type(value) is np.ndarray and value.shape == (3,) and value.dtype == np.float64:
-        if math.isfinite(value[0] + value[1] + value[2]):
-            return value
-        raise ConfigError(field, value, "must be finite (no NaN/inf)")
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ConfigError(field, value, "expected 3 finite numbers") from None
-    if arr.shape != (3,):
-        raise ConfigError(field, value, f"expected shape (3,), got {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ConfigError(field, value, "must be finite (no NaN/inf)")
-    return arr
+    """``value`` itself if it is a finite float64 3-vector (the per-cycle case), else a
+    checked copy (:func:`~predforce.errors.check_vector`)."""
+    fast = type(value) is np.ndarray and value.shape == (3,) and value.dtype == np.float64
+    if fast and math.isfinite(value[0] + value[1] + value[2]):
+        return value
+    return check_vector(field, value)
 
 
 class TrussPlant:
@@ -97,22 +90,16 @@ class TrussPlant:
     ) -> None:
         if not isinstance(path, ConstraintPath):
             raise ConfigError("path", path, "expected a ConstraintPath")
-        b = as_finite_float(damping_n_s_per_m, "damping_n_s_per_m")
-        if b <= 0.0:
-            raise ConfigError("damping_n_s_per_m", damping_n_s_per_m, "must be > 0")
-        fc = as_finite_float(friction_n, "friction_n")
-        if fc < 0.0:
-            raise ConfigError("friction_n", friction_n, "must be >= 0")
-        release = as_finite_float(latch_release_force_n, "latch_release_force_n")
-        if release < 0.0:
-            raise ConfigError("latch_release_force_n", latch_release_force_n, "must be >= 0")
+        b = check_number("damping_n_s_per_m", damping_n_s_per_m, positive=True)
+        fc = check_number("friction_n", friction_n)
+        release = check_number("latch_release_force_n", latch_release_force_n)
         self._path = path
         self._damping = b
         self._friction = fc
         self._release = release
         self._length = path.length_m
         self._latches = tuple(sorted(path.latches_s))
-        self._jam = None if jam_at_s_m is None else as_finite_float(jam_at_s_m, "jam_at_s_m")
+        self._jam = None if jam_at_s_m is None else check_finite("jam_at_s_m", jam_at_s_m)
         self.reset(0.0)
 
     @property
@@ -142,7 +129,7 @@ class TrussPlant:
 
     def reset(self, s_m: float = 0.0) -> PlantState:
         """Place the point at ``s`` (clamped to [0, L]), at rest, no latch engaged."""
-        s = as_finite_float(s_m, "s_m")
+        s = check_finite("s_m", s_m)
         s = min(max(s, 0.0), self._length)
         self._s = s
         self._latched = False
@@ -173,9 +160,10 @@ class TrussPlant:
         """
         F = _as_wrench_part(force_in_world, "force_in_world")
         tau = _as_wrench_part(torque_in_world, "torque_in_world")
-        dt = as_finite_float(dt_s, "dt_s")
-        if dt <= 0.0:
-            raise ConfigError("dt_s", dt_s, "must be > 0")
+        if type(dt_s) is float and 0.0 < dt_s < math.inf:
+            dt = dt_s
+        else:
+            dt = check_number("dt_s", dt_s, positive=True)
         s_old = self._s
         T = self._state.tangent  # the tangent at s_old, computed when the state was made
         w = self._path.angular_rate_per_m(s_old)

@@ -11,8 +11,7 @@ from predforce.control.modes.base import (
     unpack_measurement,
 )
 from predforce.control.rule import check_rotation, target_command
-from predforce.control.tangent.base import as_vector3
-from predforce.errors import check_number
+from predforce.errors import check_number, check_vector
 
 
 class ForceAccommodationGenerator(CommandGenerator):
@@ -30,7 +29,7 @@ class ForceAccommodationGenerator(CommandGenerator):
     name = "force-accommodation"
 
     def __init__(self, force_in_world_n: np.ndarray, stiffness_n_per_m: float) -> None:
-        self.force_in_world_n = as_vector3("force_in_world_n", force_in_world_n)
+        self.force_in_world_n = check_vector("force_in_world_n", force_in_world_n)
         self.stiffness_n_per_m = check_number("stiffness_n_per_m", stiffness_n_per_m, positive=True)
         norm = float(np.linalg.norm(self.force_in_world_n))
         self._direction = self.force_in_world_n / norm if norm > 0 else np.zeros(3)

@@ -11,8 +11,8 @@ from predforce.control.modes.base import (
     unpack_measurement,
 )
 from predforce.control.rule import check_rotation, target_command
-from predforce.control.tangent.base import MAX_POSITION_M, as_vector3
-from predforce.errors import ConfigError, check_number
+from predforce.control.tangent.base import MAX_POSITION_M
+from predforce.errors import ConfigError, check_number, check_vector
 from predforce.robots.paths import ConstraintPath
 
 _F64 = np.dtype(np.float64)
@@ -48,10 +48,10 @@ class NominalProjector:
             ConfigError: ``point`` not a finite 3-vector within 1e6 m.
         """
         if not (type(point) is np.ndarray and point.dtype is _F64 and point.shape == (3,)):
-            point = as_vector3("p_act", point)
+            point = check_vector("p_act", point)
         x, y, z = point.tolist()
         if not x * x + y * y + z * z <= _MAX_POSITION2:
-            as_vector3("p_act", point)  # names NaN/inf
+            check_vector("p_act", point)  # names NaN/inf
             raise ConfigError("p_act", point, f"must be within {MAX_POSITION_M:g} m of the origin")
         lo = max(0, self._index - self._half_window)
         hi = min(len(self._s), self._index + self._half_window + 1)

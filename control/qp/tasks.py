@@ -13,19 +13,9 @@ with ``J`` the tool Jacobian (6, nv) in LOCAL_WORLD_ALIGNED (linear rows first),
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from predforce.errors import ConfigError
-
-
-def _non_negative(name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(name, value, "must be a number")
-    if not math.isfinite(value) or value < 0.0:
-        raise ConfigError(name, value, "must be finite and >= 0")
-    return float(value)
+from predforce.errors import check_number
 
 
 class FrameTask:
@@ -37,8 +27,8 @@ class FrameTask:
     """
 
     def __init__(self, position_weight: float = 1.0, orientation_weight: float = 0.1) -> None:
-        self.position_weight = _non_negative("position_weight", position_weight)
-        self.orientation_weight = _non_negative("orientation_weight", orientation_weight)
+        self.position_weight = check_number("position_weight", position_weight)
+        self.orientation_weight = check_number("orientation_weight", orientation_weight)
 
     def weights(self, with_orientation: bool = True) -> np.ndarray:
         """The diagonal of ``W`` (6,); ``w_o = 0`` when ``with_orientation`` is False."""
@@ -59,8 +49,8 @@ class PostureTask:
     """
 
     def __init__(self, weight: float = 1e-3, gain: float = 1.0) -> None:
-        self.weight = _non_negative("posture_weight", weight)
-        self.gain = _non_negative("posture_gain_per_s", gain)
+        self.weight = check_number("posture_weight", weight)
+        self.gain = check_number("posture_gain_per_s", gain)
 
 
 class DampingTask:
@@ -71,4 +61,4 @@ class DampingTask:
     """
 
     def __init__(self, weight: float = 1e-6) -> None:
-        self.weight = _non_negative("damping", weight)
+        self.weight = check_number("damping", weight)

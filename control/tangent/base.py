@@ -29,7 +29,6 @@ A rejected or missing candidate keeps the last valid tangent and reports ``valid
 from __future__ import annotations
 
 import math
-import numbers
 from abc import ABC, abstractmethod
 from typing import NamedTuple
 
@@ -37,7 +36,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from predforce.control.tangent.estimate import TangentEstimate
-from predforce.errors import ConfigError, check_number
+from predforce.errors import (
+    ConfigError,
+    check_finite,
+    check_number,
+    check_unit_vector,
+    check_vector,
+)
 
 DEFAULT_SAMPLE_SPACING_M = 5e-4
 NOISE_SPACING_FACTOR = 2.0
@@ -112,47 +117,10 @@ def window_gates(
     )
 
 
-def _is_real(x: object) -> bool:
-    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
-
-
-def as_vector3(field: str, value: ArrayLike) -> np.ndarray:
-    """Return ``value`` as a finite float64 array of shape (3,) (a copy), or raise ConfigError.
-
-    Accepted: a list or tuple of 3 real numbers (ints are fine; bools, strings, None and
-    complex numbers are not), or an array (or array-like) of shape (3,) with an integer or
-    floating dtype. A column (3, 1) or row (1, 3) is rejected rather than reshaped: it is
-    more often a mix-up of a batch of points with one point than a point.
-    """
-    if isinstance(value, (list, tuple)):
-        if not all(_is_real(x) for x in value):
-            raise ConfigError(field, value, "must be a 3-vector of real numbers")
-        array = np.array(value, dtype=np.float64)
-    else:
-        try:
-            raw = np.asarray(value)
-        except (TypeError, ValueError):
-            raise ConfigError(field, value, "must be a 3-vector of real numbers") from None
-        if raw.dtype.kind not in "fiu":
-            raise ConfigError(
-                field, value, f"must be a 3-vector of real numbers, got dtype {raw.dtype}"
-            )
-        array = raw.astype(np.float64)
-    if array.shape != _SHAPE3:
-        raise ConfigError(field, value, f"must have shape (3,), got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ConfigError(field, value, "must be finite")
-    return array
-
-
 def _unit_or_none(field: str, value: ArrayLike | None) -> np.ndarray | None:
     if value is None:
         return None
-    vector = as_vector3(field, value)
-    norm = float(np.linalg.norm(vector))
-    if norm < 1e-12:
-        raise ConfigError(field, value, "must not be the zero vector")
-    unit = vector / norm
+    unit = check_unit_vector(field, value)
     unit.flags.writeable = False
     return unit
 
@@ -271,13 +239,13 @@ class TangentEstimator(ABC):
 
         Raises:
             ConfigError: if ``p_act`` is not a 3-vector of real numbers (see
-                :func:`as_vector3`), not finite, or farther than :data:`MAX_POSITION_M`
-                from the origin.
+                :func:`~predforce.errors.check_vector`), not finite, or farther than
+                :data:`MAX_POSITION_M` from the origin.
         """
         if type(p_act) is np.ndarray and p_act.shape == _SHAPE3 and p_act.dtype is _F64:
             x, y, z = p_act.tolist()
         else:
-            x, y, z = as_vector3("p_act", p_act).tolist()
+            x, y, z = check_vector("p_act", p_act).tolist()
         if not x * x + y * y + z * z <= _MAX_POSITION2:  # also False for NaN
             finite = math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
             reason = f"must be within {MAX_POSITION_M:g} m of the origin" if finite else ""
@@ -392,14 +360,9 @@ class TangentEstimator(ABC):
         Raises:
             ConfigError: if ``ahead_m`` is not finite.
         """
-        if type(ahead_m) is float:
-            ahead = ahead_m
-        elif _is_real(ahead_m):
-            ahead = float(ahead_m)
-        else:
-            raise ConfigError("ahead_m", ahead_m, "must be a number")
+        ahead = ahead_m if type(ahead_m) is float else check_finite("ahead_m", ahead_m)
         if not math.isfinite(ahead):
-            raise ConfigError("ahead_m", ahead_m, "must be finite")
+            check_finite("ahead_m", ahead_m)
         estimate = self._estimate
         phi = estimate.curvature_per_m * ahead
         if phi == 0.0 or not self._estimated:

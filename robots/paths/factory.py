@@ -39,10 +39,10 @@ import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_finite
 from predforce.robots.paths.compound import CompoundPath
 from predforce.robots.paths.hinge import HingePath
-from predforce.robots.paths.path import ConstraintPath, as_finite_float
+from predforce.robots.paths.path import ConstraintPath
 from predforce.robots.paths.polyline import PolylinePath
 from predforce.robots.paths.screw import ScrewPath
 from predforce.robots.paths.slide import SlidePath
@@ -128,7 +128,7 @@ def _sweep_rad(spec: Mapping[str, Any], field: str) -> tuple[float, str]:
     if len(present) != 1:
         raise ConfigError(f"{field}.sweep_deg", None, "give exactly one of sweep_deg or sweep_rad")
     key = present[0]
-    value = as_finite_float(spec[key], f"{field}.{key}", MAX_SCALAR)
+    value = check_finite(f"{field}.{key}", spec[key], limit=MAX_SCALAR)
     return (math.radians(value) if key == "sweep_deg" else value), key
 
 
@@ -148,7 +148,7 @@ def _hinge(spec: Mapping[str, Any], field: str) -> ConstraintPath:
 
 def _screw(spec: Mapping[str, Any], field: str) -> ConstraintPath:
     sweep, key = _sweep_rad(spec, field)
-    pitch = as_finite_float(spec["pitch_m_per_rev"], f"{field}.pitch_m_per_rev", MAX_SCALAR)
+    pitch = check_finite(f"{field}.pitch_m_per_rev", spec["pitch_m_per_rev"], limit=MAX_SCALAR)
     try:
         return ScrewPath(
             spec["axis_point"], spec["axis_direction"], spec["start_point"], pitch, sweep
@@ -158,14 +158,14 @@ def _screw(spec: Mapping[str, Any], field: str) -> ConstraintPath:
 
 
 def _slide(spec: Mapping[str, Any], field: str) -> ConstraintPath:
-    length = as_finite_float(spec["length_m"], f"{field}.length_m", MAX_SCALAR)
+    length = check_finite(f"{field}.length_m", spec["length_m"], limit=MAX_SCALAR)
     return SlidePath(spec["start"], spec["direction"], length)
 
 
 def _max_kink_deg(spec: Mapping[str, Any], field: str) -> float:
     if "max_kink_deg" not in spec:
         return MAX_KINK_DEG
-    value = as_finite_float(spec["max_kink_deg"], f"{field}.max_kink_deg")
+    value = check_finite(f"{field}.max_kink_deg", spec["max_kink_deg"])
     if not 0.0 < value <= 180.0:
         raise ConfigError(f"{field}.max_kink_deg", spec["max_kink_deg"], "must be > 0 and <= 180")
     return value

@@ -18,8 +18,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from predforce.errors import ConfigError
-from predforce.robots.paths.path import as_finite_float, as_unit_vector3, as_vector3
+from predforce.errors import ConfigError, check_finite, check_unit_vector, check_vector
+from predforce.robots.paths.path import EPS_LENGTH_M, MAX_COORDINATE_M
 from predforce.robots.paths.screw import ScrewPath
 
 #: Smallest accepted hinge radius [m].
@@ -48,12 +48,14 @@ class HingePath(ScrewPath):
         start_point: ArrayLike,
         sweep_rad: float,
     ) -> None:
-        sweep = as_finite_float(sweep_rad, "sweep_rad")
+        sweep = check_finite("sweep_rad", sweep_rad)
         if abs(sweep) > 2.0 * math.pi + 1e-12:
             raise ConfigError("sweep_rad", sweep_rad, "hinge sweep must satisfy |sweep| <= 2 pi")
-        a = as_vector3(axis_point, "axis_point")
-        k = as_unit_vector3(axis_direction, "axis_direction")
-        p0 = as_vector3(start_point, "start_point")
+        a = check_vector("axis_point", axis_point, limit=MAX_COORDINATE_M)
+        k = check_unit_vector(
+            "axis_direction", axis_direction, min_norm=EPS_LENGTH_M, limit=MAX_COORDINATE_M
+        )
+        p0 = check_vector("start_point", start_point, limit=MAX_COORDINATE_M)
         radial = (p0 - a) - float(np.dot(p0 - a, k)) * k
         if float(np.linalg.norm(radial)) <= MIN_HINGE_RADIUS_M:
             raise ConfigError(

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_vector
 
 FloatArray = NDArray[np.float64]
 
@@ -144,56 +144,6 @@ def clamp_s_array(s: ArrayLike, length_m: float) -> FloatArray:
     return np.clip(arr, 0.0, length_m)
 
 
-_YAML_HINT = " (YAML reads 1e-3 as text: write 1.0e-3)"
-
-
-def _numeric_text(value: Any) -> bool:
-    """Whether ``value`` is a string that reads as a number (a YAML 1.1 ``1e-3``)."""
-    if not isinstance(value, str):
-        return False
-    try:
-        float(value)
-    except ValueError:
-        return False
-    return True
-
-
-def as_vector3(value: Any, field: str) -> FloatArray:
-    """Validate a finite 3-vector and return a float64 copy, else ConfigError(field)."""
-    if isinstance(value, (str, bytes)):
-        raise ConfigError(field, value, "expected 3 numbers [x, y, z]")
-    if isinstance(value, np.ndarray):
-        if value.dtype.kind not in "fiu":
-            raise ConfigError(field, value, "expected 3 numbers [x, y, z]")
-    elif isinstance(value, (list, tuple)) and any(
-        isinstance(x, (str, bytes, bool, complex)) or x is None for x in value
-    ):
-        hint = _YAML_HINT if any(_numeric_text(x) for x in value) else ""
-        raise ConfigError(
-            field, value, "coordinates must be real numbers (not strings/bools/null/complex)" + hint
-        )
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ConfigError(field, value, "expected 3 numbers [x, y, z]") from None
-    if arr.shape != (3,):
-        raise ConfigError(field, value, f"expected 3 numbers [x, y, z], got shape {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ConfigError(field, value, "coordinates must be finite (no NaN/inf)")
-    if float(np.abs(arr).max()) > MAX_COORDINATE_M:
-        raise ConfigError(field, value, f"coordinates must be within +-{MAX_COORDINATE_M:g}")
-    return arr
-
-
-def as_unit_vector3(value: Any, field: str) -> FloatArray:
-    """Validate a finite non-zero 3-vector and return it normalised."""
-    arr = as_vector3(value, field)
-    norm = float(np.linalg.norm(arr))
-    if norm < EPS_LENGTH_M:
-        raise ConfigError(field, value, "direction must be non-zero")
-    return arr / norm
-
-
 def as_points(value: Any, field: str) -> FloatArray:
     """Validate an (N, 3) array of finite points, N >= 2; ConfigError names ``field[i]``.
 
@@ -229,7 +179,7 @@ def as_points(value: Any, field: str) -> FloatArray:
         return fast.astype(np.float64)
     out = np.empty((len(rows), 3))
     for i, row in enumerate(rows):
-        out[i] = as_vector3(row, f"{field}[{i}]")
+        out[i] = check_vector(f"{field}[{i}]", row, limit=MAX_COORDINATE_M)
     return out
 
 
@@ -289,25 +239,6 @@ def count_pairs_within(starts_m: FloatArray, ends_m: FloatArray, span_m: float) 
     """Number of piece pairs :func:`sharpest_turn` compares (its cost)."""
     reach = np.searchsorted(starts_m, ends_m + span_m, side="right")
     return int(np.maximum(reach - np.arange(1, starts_m.shape[0] + 1), 0).sum())
-
-
-def as_finite_float(value: Any, field: str, limit: float | None = None) -> float:
-    """Validate a finite real number (bools, strings and complex numbers rejected),
-    with ``|x| <= limit`` when a limit is given."""
-    if isinstance(value, (bool, str, bytes, complex)) or value is None:
-        hint = _YAML_HINT if _numeric_text(value) else ""
-        raise ConfigError(field, value, "expected a finite number" + hint)
-    if isinstance(value, (np.ndarray, np.generic)) and value.dtype.kind not in "fiu":
-        raise ConfigError(field, value, "expected a finite number")
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(field, value, "expected a finite number") from None
-    if not math.isfinite(x):
-        raise ConfigError(field, value, "must be finite (no NaN/inf)")
-    if limit is not None and abs(x) > limit:
-        raise ConfigError(field, value, f"must be within +-{limit:g}")
-    return x
 
 
 def rodrigues(axis_unit: FloatArray, angle_rad: float) -> FloatArray:

@@ -26,14 +26,12 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_finite, check_unit_vector, check_vector
 from predforce.robots.paths.path import (
     EPS_LENGTH_M,
+    MAX_COORDINATE_M,
     ConstraintPath,
     FloatArray,
-    as_finite_float,
-    as_unit_vector3,
-    as_vector3,
     clamp_s,
     clamp_s_array,
     perpendicular_unit,
@@ -68,11 +66,13 @@ class ScrewPath(ConstraintPath):
         pitch_m_per_rev: float,
         sweep_rad: float,
     ) -> None:
-        a = as_vector3(axis_point, "axis_point")
-        k = as_unit_vector3(axis_direction, "axis_direction")
-        p0 = as_vector3(start_point, "start_point")
-        pitch = as_finite_float(pitch_m_per_rev, "pitch_m_per_rev")
-        sweep = as_finite_float(sweep_rad, "sweep_rad")
+        a = check_vector("axis_point", axis_point, limit=MAX_COORDINATE_M)
+        k = check_unit_vector(
+            "axis_direction", axis_direction, min_norm=EPS_LENGTH_M, limit=MAX_COORDINATE_M
+        )
+        p0 = check_vector("start_point", start_point, limit=MAX_COORDINATE_M)
+        pitch = check_finite("pitch_m_per_rev", pitch_m_per_rev)
+        sweep = check_finite("sweep_rad", sweep_rad)
         if sweep == 0.0:
             raise ConfigError("sweep_rad", sweep_rad, "sweep must be non-zero")
         center = a + float(np.dot(p0 - a, k)) * k

@@ -10,14 +10,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, check_finite, check_unit_vector, check_vector
 from predforce.robots.paths.path import (
     EPS_LENGTH_M,
+    MAX_COORDINATE_M,
     ConstraintPath,
     FloatArray,
-    as_finite_float,
-    as_unit_vector3,
-    as_vector3,
     clamp_s,
     clamp_s_array,
 )
@@ -36,9 +34,11 @@ class SlidePath(ConstraintPath):
     """
 
     def __init__(self, start: ArrayLike, direction: ArrayLike, length_m: float) -> None:
-        p0 = as_vector3(start, "start")
-        d = as_unit_vector3(direction, "direction")
-        length = as_finite_float(length_m, "length_m")
+        p0 = check_vector("start", start, limit=MAX_COORDINATE_M)
+        d = check_unit_vector(
+            "direction", direction, min_norm=EPS_LENGTH_M, limit=MAX_COORDINATE_M
+        )
+        length = check_finite("length_m", length_m)
         if length <= EPS_LENGTH_M:
             raise ConfigError("length_m", length_m, "length must be > 0")
         self._start = p0
