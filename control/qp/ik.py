@@ -54,15 +54,7 @@ def solve_ik(
         ConfigError: bad arguments.
         UnreachableError: no convergence (the message names the target and the residual).
     """
-    if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)):
-        raise ConfigError("max_iterations", max_iterations, "must be an integer >= 1")
-    if max_iterations < 1:
-        raise ConfigError("max_iterations", max_iterations, "must be an integer >= 1")
-    for name, value in (("tol_m", tol_m), ("tol_rad", tol_rad)):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(name, value, "must be a positive number")
-        if not (math.isfinite(value) and value > 0):
-            raise ConfigError(name, value, "must be a positive number")
+    _check_settings(max_iterations, tol_m, tol_rad)
     controller = ArmController(
         robot,
         solver=solver,
@@ -77,15 +69,7 @@ def solve_ik(
     controller.build_problem(robot.q_home, position, rotation, _IK_DT_S)
     position = np.asarray(position, dtype=np.float64)
     rotation = None if rotation is None else np.asarray(rotation, dtype=np.float64)
-    starts = [robot.q_home.copy()]
-    if q_start is not None:
-        q0 = np.asarray(q_start, dtype=np.float64)
-        if q0.shape != (robot.nq,) or not np.all(np.isfinite(q0)):
-            raise ConfigError("q_start", q_start, f"must be a finite vector of length {robot.nq}")
-        q0 = np.clip(q0, robot.q_min, robot.q_max)  # no bound on continuous joints (inf)
-        if robot.nq != robot.nv:  # (cos, sin) pairs of continuous joints back on the circle
-            q0 = pin.normalize(robot.model, q0)
-        starts.insert(0, q0)
+    starts = _starts(robot, q_start)
     best = (math.inf, math.inf)
     for q in starts:
         for _ in range(max_iterations):
@@ -106,6 +90,33 @@ def solve_ik(
         + ("" if rotation is None else " with the requested rotation")
         + f" (best residual {best[0]:.3g} m, {best[1]:.3g} rad)"
     )
+
+
+def _check_settings(max_iterations: object, tol_m: object, tol_rad: object) -> None:
+    """ConfigError naming the first bad iteration cap or tolerance."""
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)):
+        raise ConfigError("max_iterations", max_iterations, "must be an integer >= 1")
+    if max_iterations < 1:
+        raise ConfigError("max_iterations", max_iterations, "must be an integer >= 1")
+    for name, value in (("tol_m", tol_m), ("tol_rad", tol_rad)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(name, value, "must be a positive number")
+        if not (math.isfinite(value) and value > 0):
+            raise ConfigError(name, value, "must be a positive number")
+
+
+def _starts(robot: Robot, q_start: np.ndarray | None) -> list[np.ndarray]:
+    """The configurations to start from: ``q_start`` (clipped into the limits), then home."""
+    starts = [robot.q_home.copy()]
+    if q_start is not None:
+        q0 = np.asarray(q_start, dtype=np.float64)
+        if q0.shape != (robot.nq,) or not np.all(np.isfinite(q0)):
+            raise ConfigError("q_start", q_start, f"must be a finite vector of length {robot.nq}")
+        q0 = np.clip(q0, robot.q_min, robot.q_max)  # no bound on continuous joints (inf)
+        if robot.nq != robot.nv:  # (cos, sin) pairs of continuous joints back on the circle
+            q0 = pin.normalize(robot.model, q0)
+        starts.insert(0, q0)
+    return starts
 
 
 def _errors(
