@@ -31,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from predforce.errors import ConfigError, check_in_range
+from predforce.errors import RuntimeFaultError, check_in_range
 
 
 class SentCommand(NamedTuple):
@@ -91,7 +91,9 @@ class CommandHistory:
     def append(self, command: SentCommand) -> None:
         """Record a sent command (stamps strictly increasing) and forget the too old."""
         if self._stamps and command.stamp_s <= self._stamps[-1]:
-            raise ConfigError("stamp_s", command.stamp_s, "stamps must increase")
+            raise RuntimeFaultError(
+                f"stamp_s={command.stamp_s!r}: stamps must increase (last {self._stamps[-1]!r})"
+            )
         self._stamps.append(command.stamp_s)
         self._commands.append(command)
         while len(self._stamps) > 2 and self._stamps[1] < command.stamp_s - self.horizon_s:

@@ -46,7 +46,7 @@ from predforce.control.supervisor import (
     supervisor_limits,
 )
 from predforce.control.tangent import make_estimator
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, RuntimeFaultError, check_unit_vector, check_vector
 from predforce.robots.arm import Robot
 
 DEFAULT_GATE_M = 0.005
@@ -168,9 +168,7 @@ class OnboardLoop:
         pose at ``q``), at zero force: the command is the tool pose, the guard is anchored
         at the grasp point so a first outlier is caught."""
         robot = self.arm.robot
-        q = np.asarray(q, dtype=float)
-        if q.shape != (robot.nq,) or not np.all(np.isfinite(q)):
-            raise ConfigError("q", q, f"must be a finite vector of length {robot.nq}")
+        q = check_vector("q", q, (robot.nq,))
         data = robot.model.createData()
         pin.framesForwardKinematics(robot.model, data, q)
         tool = data.oMf[robot.tool_frame_id]
@@ -199,7 +197,7 @@ class OnboardLoop:
         """Stages 1-2: guard and filter the sample; returns the verdict and the telemetry
         (with the command in force, the force, torque and joints ``q``, for the ground)."""
         if not self._ready:
-            raise ConfigError("OnboardLoop", "not reset", "call reset(q) before the first cycle")
+            raise RuntimeFaultError("OnboardLoop: call reset(q) before the first cycle")
         self._force, self._torque = sample.force_n, sample.torque_n_m
         rejected = self.guard.check(sample.t_s, sample.p_act)
         if rejected is not None:
@@ -292,7 +290,7 @@ class OnboardLoop:
     def _onboard_command(self, t_s: float) -> tuple[SentCommand, bool]:
         """The on-board generator's command: held while the measurement is stale."""
         if self.generator is None:
-            raise ConfigError("command", None, "no command came up and no generator on board")
+            raise RuntimeFaultError("no command came up and no generator on board")
         stale = self.guard.stale(t_s)
         if stale != self._was_stale:
             self._was_stale = stale
@@ -342,10 +340,7 @@ def predictive_force_loop(
             for none.
         solver: the QP back-end (``osqp``, ``daqp``, ``quadprog``).
     """
-    tangent = np.asarray(initial_tangent, dtype=float)
-    if tangent.shape != (3,) or not np.all(np.isfinite(tangent)) or not np.any(tangent):
-        raise ConfigError("initial_tangent", initial_tangent, "must be a finite non-zero 3-vector")
-    tangent = tangent / np.linalg.norm(tangent)
+    tangent = check_unit_vector("initial_tangent", initial_tangent)
     limits = None if supervisor_profile is None else supervisor_limits(supervisor_profile)
     generator = PredictiveForceGenerator(
         make_estimator(estimator, initial_tangent=tangent, noise_m=noise_m),

@@ -15,7 +15,7 @@ from predforce.control.delay import (
     RotationRate,
     SentCommand,
 )
-from predforce.errors import ConfigError
+from predforce.errors import ConfigError, RuntimeFaultError
 from predforce.runlog import ASSIST_COLUMNS
 from predforce.scenario import load_scenario
 from predforce.simulation import simulate
@@ -71,7 +71,7 @@ def test_history_looks_up_by_stamp_and_forgets_old() -> None:
     assert history.at(95.5 * DT).p_cmd[0] == 95
     assert len(history) <= 13
     assert history.latest.p_cmd[0] == 99
-    with pytest.raises(ConfigError, match="stamp"):
+    with pytest.raises(RuntimeFaultError, match="stamp"):
         history.append(SentCommand(0.0, np.zeros(3), np.eye(3)))
 
 

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
-from predforce.errors import PredforceError
+from predforce.errors import RuntimeFaultError
 
 if TYPE_CHECKING:
     from predforce.control.assist import StationView
@@ -29,8 +29,9 @@ OVERSHOOT_TOLERANCE = 0.05
 """A raw axis may read up to 1.05 (uncalibrated pads) and is clipped; beyond is garbage."""
 
 
-class DeviceUnavailableError(PredforceError):
-    """An input device (or the library it needs) is not available."""
+class DeviceUnavailableError(RuntimeFaultError):
+    """An input device (or the library it needs) is not available: not installed, not
+    plugged in, or lost."""
 
 
 class Buttons(NamedTuple):
