@@ -271,16 +271,15 @@ class _RowPlan(NamedTuple):
             "hybrid": ("switch_state", "sup_event"),
             "force_split": ("f_along", "f_across"),
         }
-        return cls(
-            **{
-                name: slots.vector(name)
-                if name in vectors
-                else slots.span(*spans[name])
-                if name in spans
-                else slots[name]
-                for name in cls._fields
-            }
-        )
+        fields: dict[str, Any] = {
+            name: slots.vector(name)
+            if name in vectors
+            else slots.span(*spans[name])
+            if name in spans
+            else slots[name]
+            for name in cls._fields
+        }
+        return cls(**fields)
 
 
 def _fill_row(

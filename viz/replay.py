@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any, Protocol
 
 import meshcat
 import numpy as np
@@ -42,13 +43,20 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 """
 
 
+class _MeshcatCommand(Protocol):
+    """A meshcat command object (``SetObject``, ``SetTransform``, ...)."""
+
+    def lower(self) -> dict[str, Any]:
+        """The command as the plain data meshcat packs."""
+
+
 class RecordingWindow:
     """A meshcat window that keeps the packed commands instead of sending them."""
 
     def __init__(self) -> None:
         self.commands: list[bytes] = []
 
-    def send(self, command: object) -> None:
+    def send(self, command: _MeshcatCommand) -> None:
         """Record one meshcat command (``SetObject``, ``SetTransform``, ...)."""
         self.commands.append(umsgpack.packb(command.lower()))
 
