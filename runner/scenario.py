@@ -304,6 +304,26 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     Raises:
         ConfigError: an unknown key, a missing ``path`` or any invalid value.
     """
+    kwargs = _path_of(data)
+    kwargs.update(_numbers_of(data))
+    kwargs.update(_choices_of(data))
+    kwargs.update(_switches_of(data))
+    kwargs.update(_vectors_of(data))
+    if "model_error" in data:
+        error = data["model_error"]
+        kwargs["model_error"] = error if isinstance(error, ModelError) else _model_error(error)
+    if "faults" in data:
+        faults = data["faults"]
+        kwargs["faults"] = faults if isinstance(faults, Faults) else _faults(faults)
+    if kwargs.get("dt_s", 0.001) > kwargs.get("duration_s", 20.0):
+        raise ConfigError("dt_s", kwargs.get("dt_s"), "must not exceed duration_s")
+    _check_estimator(kwargs)
+    _check_true_path(kwargs)
+    return Scenario(**kwargs)
+
+
+def _path_of(data: Mapping[str, Any]) -> dict[str, Any]:
+    """Check the keys and the path (every path field now, not mid-run): ``{"path": ...}``."""
     if not isinstance(data, Mapping):
         raise ConfigError("scenario", data, "must be a mapping of fields")
     valid_keys = set(Scenario.__dataclass_fields__) | {"robot_base"}
@@ -316,29 +336,19 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         raise ConfigError("path", None, "a scenario needs a path")
     if not isinstance(data["path"], Mapping):
         raise ConfigError("path", data["path"], "must be a mapping with a 'type'")
-    path_from_spec(data["path"])  # validates every path field now, not mid-run
-    kwargs: dict[str, Any] = {"path": dict(data["path"])}
+    path_from_spec(data["path"])
+    return {"path": dict(data["path"])}
+
+
+def _numbers_of(data: Mapping[str, Any]) -> dict[str, Any]:
+    """The numeric fields, each within its bounds; ``estimator_params`` too."""
+    kwargs: dict[str, Any] = {}
     for name, (lo, hi, excl) in _SIMPLE_NUMBERS.items():
         if name in data:
             kwargs[name] = check_in_range(name, data[name], lo, hi, lo_exclusive=excl)
     for name, (lo, hi, excl) in _OPTIONAL_NUMBERS.items():
         if data.get(name) is not None:
             kwargs[name] = check_in_range(name, data[name], lo, hi, lo_exclusive=excl)
-    if "supervisor_profile" in data:
-        kwargs["supervisor_profile"] = _choice(
-            data["supervisor_profile"], "supervisor_profile", SUPERVISOR_PROFILES
-        )
-    for name in ("name", "description"):
-        if name in data:
-            if not isinstance(data[name], str):
-                raise ConfigError(name, data[name], "must be a string")
-            kwargs[name] = data[name]
-    if "robot" in data:
-        kwargs["robot"] = _robot_field(data["robot"])
-    if "mode" in data:
-        kwargs["mode"] = _choice(data["mode"], "mode", MODES)
-    if "estimator" in data:
-        kwargs["estimator"] = _choice(data["estimator"], "estimator", ESTIMATORS)
     if "estimator_params" in data:
         params = data["estimator_params"]
         if not isinstance(params, Mapping):
@@ -353,8 +363,35 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
             str(k): check_in_range(f"estimator_params.{k}", v, 0.0, 10.0, lo_exclusive=True)
             for k, v in params.items()
         }
-    if "solver" in data:
-        kwargs["solver"] = _choice(data["solver"], "solver", SOLVERS)
+    return kwargs
+
+
+def _choices_of(data: Mapping[str, Any]) -> dict[str, Any]:
+    """The text fields: names from a list of choices, the robot, name and description."""
+    kwargs: dict[str, Any] = {}
+    for name, choices in (
+        ("supervisor_profile", SUPERVISOR_PROFILES),
+        ("mode", MODES),
+        ("estimator", ESTIMATORS),
+        ("solver", SOLVERS),
+        ("operator", OPERATORS),
+        ("generator_placement", PLACEMENTS),
+    ):
+        if name in data:
+            kwargs[name] = _choice(data[name], name, choices)
+    for name in ("name", "description"):
+        if name in data:
+            if not isinstance(data[name], str):
+                raise ConfigError(name, data[name], "must be a string")
+            kwargs[name] = data[name]
+    if "robot" in data:
+        kwargs["robot"] = _robot_field(data["robot"])
+    return kwargs
+
+
+def _switches_of(data: Mapping[str, Any]) -> dict[str, Any]:
+    """The seed and the true/false fields."""
+    kwargs: dict[str, Any] = {}
     if "seed" in data:
         seed = data["seed"]
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
@@ -365,19 +402,19 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
             if not isinstance(data[name], bool):
                 raise ConfigError(name, data[name], "must be true or false")
             kwargs[name] = data[name]
-    if "operator" in data:
-        kwargs["operator"] = _choice(data["operator"], "operator", OPERATORS)
-    if "generator_placement" in data:
-        kwargs["generator_placement"] = _choice(
-            data["generator_placement"], "generator_placement", PLACEMENTS
-        )
-    if "device_rotation_axis" in data:
-        axis = _vector3(data["device_rotation_axis"], "device_rotation_axis")
-        if math.hypot(*axis) < 1e-9:
-            raise ConfigError(
-                "device_rotation_axis", data["device_rotation_axis"], "must not be zero"
-            )
-        kwargs["device_rotation_axis"] = axis
+    return kwargs
+
+
+def _vectors_of(data: Mapping[str, Any]) -> dict[str, Any]:
+    """The 3-vector fields: the device axis, the robot base, the initial tangent."""
+    kwargs: dict[str, Any] = {}
+    for name in ("device_rotation_axis", "initial_tangent"):
+        # initial_tangent may be null (the designed path's tangent); the axis may not
+        if name in data and (name == "device_rotation_axis" or data[name] is not None):
+            vector = _vector3(data[name], name)
+            if math.hypot(*vector) < 1e-9:
+                raise ConfigError(name, data[name], "must not be zero")
+            kwargs[name] = vector
     base = data.get("robot_base")
     if base is not None:
         if not isinstance(base, Mapping) or not set(base) <= {"position_m", "rpy_deg"}:
@@ -393,22 +430,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     for name in ("robot_base_position_m", "robot_base_rpy_deg"):
         if name in data:
             kwargs[name] = _vector3(data[name], name)
-    if data.get("initial_tangent") is not None:
-        tangent = _vector3(data["initial_tangent"], "initial_tangent")
-        if math.hypot(*tangent) < 1e-9:
-            raise ConfigError("initial_tangent", data["initial_tangent"], "must not be zero")
-        kwargs["initial_tangent"] = tangent
-    if "model_error" in data:
-        error = data["model_error"]
-        kwargs["model_error"] = error if isinstance(error, ModelError) else _model_error(error)
-    if "faults" in data:
-        faults = data["faults"]
-        kwargs["faults"] = faults if isinstance(faults, Faults) else _faults(faults)
-    if kwargs.get("dt_s", 0.001) > kwargs.get("duration_s", 20.0):
-        raise ConfigError("dt_s", kwargs.get("dt_s"), "must not exceed duration_s")
-    _check_estimator(kwargs)
-    _check_true_path(kwargs)
-    return Scenario(**kwargs)
+    return kwargs
 
 
 def _check_estimator(kwargs: Mapping[str, Any]) -> None:
