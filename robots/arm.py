@@ -736,53 +736,14 @@ def build_arm(spec: ArmSpec, base_pose: pin.SE3 | None = None) -> Robot:
     all_joints = _joint_names(full)
     _check_joints(spec.locked_joints, all_joints, f"{f}.locked_joints")
     _check_joints(spec.q_home, all_joints, f"{f}.q_home")
-    if spec.locked_joints:
-        q_lock = pin.neutral(full)
-        for name in spec.locked_joints:
-            if name in spec.q_home:
-                joint_id = int(full.getJointId(name))
-                start, value = int(full.idx_qs[joint_id]), spec.q_home[name]
-                lo, hi = full.lowerPositionLimit[start], full.upperPositionLimit[start]
-                if full.joints[joint_id].nq == 1 and _finite_limit(lo) and not lo <= value <= hi:
-                    raise ConfigError(
-                        f"{f}.q_home.{name}",
-                        value,
-                        f"outside the joint limits [{lo:.4g}, {hi:.4g}]",
-                    )
-                _set_joint(full, q_lock, joint_id, value)
-        locked_ids = [int(full.getJointId(name)) for name in spec.locked_joints]
-        model = pin.buildReducedModel(full, locked_ids, q_lock)
-    else:
-        model = pin.Model(full)
+    model = _locked(full, spec)
     _check_one_dof(model, f"{f}.joints")
     if not base_pose.isIdentity():
         _place_base(model, base_pose)
     tool_frame_name, tool_frame_id = _tool_frame(model, spec.tool_frame, f"{f}.tool_frame")
     dof_index, dof_lower, dof_upper = _dof_limits(model)
     joint_names = tuple(_joint_names(model))
-    q_home = pin.neutral(model)
-    for name, value in spec.q_home.items():
-        if name in spec.locked_joints:
-            continue
-        joint_id = model.getJointId(name)
-        dof = int(model.idx_vs[joint_id])
-        if not dof_lower[dof] <= value <= dof_upper[dof]:
-            raise ConfigError(
-                f"{f}.q_home.{name}",
-                value,
-                f"outside the joint limits [{dof_lower[dof]:.4g}, {dof_upper[dof]:.4g}]",
-            )
-        _set_joint(model, q_home, joint_id, value)
-    for dof, name in enumerate(joint_names):
-        if name not in spec.q_home and dof_index[dof] >= 0:
-            value = float(q_home[dof_index[dof]])
-            if not dof_lower[dof] <= value <= dof_upper[dof]:
-                raise ConfigError(
-                    f"{f}.q_home.{name}",
-                    value,
-                    f"not given, and the neutral value is outside the joint limits "
-                    f"[{dof_lower[dof]:.4g}, {dof_upper[dof]:.4g}]: give a home value",
-                )
+    q_home = _home(model, spec, joint_names, dof_index, dof_lower, dof_upper)
     v_max = _velocity_limits(model)
     _apply_override(v_max, spec.velocity_limit_rad_per_s, model, f"{f}.velocity_limit_rad_per_s")
     a_max = np.full(model.nv, np.inf)
@@ -813,6 +774,63 @@ def build_arm(spec: ArmSpec, base_pose: pin.SE3 | None = None) -> Robot:
         a_max=a_max,
         spec=spec,
     )
+
+
+def _locked(full: pin.Model, spec: ArmSpec) -> pin.Model:
+    """The model with the spec's locked joints held at their q_home (or neutral) value."""
+    if not spec.locked_joints:
+        return pin.Model(full)
+    f = spec.field_name
+    q_lock = pin.neutral(full)
+    for name in spec.locked_joints:
+        if name in spec.q_home:
+            joint_id = int(full.getJointId(name))
+            start, value = int(full.idx_qs[joint_id]), spec.q_home[name]
+            lo, hi = full.lowerPositionLimit[start], full.upperPositionLimit[start]
+            if full.joints[joint_id].nq == 1 and _finite_limit(lo) and not lo <= value <= hi:
+                raise ConfigError(
+                    f"{f}.q_home.{name}", value, f"outside the joint limits [{lo:.4g}, {hi:.4g}]"
+                )
+            _set_joint(full, q_lock, joint_id, value)
+    locked_ids = [int(full.getJointId(name)) for name in spec.locked_joints]
+    return pin.buildReducedModel(full, locked_ids, q_lock)
+
+
+def _home(
+    model: pin.Model,
+    spec: ArmSpec,
+    joint_names: tuple[str, ...],
+    dof_index: np.ndarray,
+    dof_lower: np.ndarray,
+    dof_upper: np.ndarray,
+) -> np.ndarray:
+    """The home configuration: the spec's values by joint name, neutral elsewhere; every
+    joint within its limits (a neutral value outside them must be given)."""
+    f = spec.field_name
+    q_home = pin.neutral(model)
+    for name, value in spec.q_home.items():
+        if name in spec.locked_joints:
+            continue
+        joint_id = model.getJointId(name)
+        dof = int(model.idx_vs[joint_id])
+        if not dof_lower[dof] <= value <= dof_upper[dof]:
+            raise ConfigError(
+                f"{f}.q_home.{name}",
+                value,
+                f"outside the joint limits [{dof_lower[dof]:.4g}, {dof_upper[dof]:.4g}]",
+            )
+        _set_joint(model, q_home, joint_id, value)
+    for dof, name in enumerate(joint_names):
+        if name not in spec.q_home and dof_index[dof] >= 0:
+            value = float(q_home[dof_index[dof]])
+            if not dof_lower[dof] <= value <= dof_upper[dof]:
+                raise ConfigError(
+                    f"{f}.q_home.{name}",
+                    value,
+                    f"not given, and the neutral value is outside the joint limits "
+                    f"[{dof_lower[dof]:.4g}, {dof_upper[dof]:.4g}]: give a home value",
+                )
+    return q_home
 
 
 def load_robot(robot: RobotLike, base_pose: pin.SE3 | None = None) -> Robot:
