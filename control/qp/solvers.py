@@ -22,7 +22,6 @@ from abc import ABC, abstractmethod
 from typing import Any, NamedTuple
 
 import numpy as np
-import scipy.sparse as sp
 
 from predforce.control.qp.problem import QPProblem
 from predforce.errors import ConfigError
@@ -114,7 +113,10 @@ class OsqpSolver(QPSolver):
         polishing: bool = False,
     ) -> None:
         super().__init__(n)
+        # Imported here, not at module level: scipy.sparse alone is ~160 ms of import time,
+        # and only the OSQP back-end needs it (importing predforce.control stays light).
         import osqp
+        import scipy.sparse as sp
 
         self._osqp_module = osqp
         self._solved_value = osqp.SolverStatus.OSQP_SOLVED
