@@ -13,10 +13,16 @@ problem: an empty box (``lower > upper`` somewhere), non-finite data or a solver
   solve where no bound is active (most control cycles), regardless of ``verbose``.
 - ``"daqp"``: DAQP, exact dual active-set (bounds passed as simple bounds).
 - ``"quadprog"``: Goldfarb-Idnani dual active set, bounds as ``[I; -I] v >= [lower; -upper]``.
+
+``osqp`` and ``daqp`` are dependencies of predforce; ``quadprog`` is the optional extra
+``quadprog`` (``pip install 'predforce[quadprog]'``). A back-end whose package is missing is
+a :class:`~predforce.errors.ConfigError` naming ``solver`` and what to install
+(:func:`require_solver`), raised when the solver is made, not a traceback mid-run.
 """
 
 from __future__ import annotations
 
+import importlib
 import math
 from abc import ABC, abstractmethod
 from typing import Any, NamedTuple
@@ -245,6 +251,31 @@ _SOLVERS: dict[str, type[QPSolver]] = {
 }
 
 
+_INSTALL_HINTS: dict[str, str] = {
+    "osqp": "it is a dependency of predforce: pip install osqp (or reinstall predforce)",
+    "daqp": "it is a dependency of predforce: pip install daqp (or reinstall predforce)",
+    "quadprog": "install the extra: pip install 'predforce[quadprog]' (or choose osqp, daqp)",
+}
+"""What to install for each back-end, named in the error when its package is missing."""
+
+
+def require_solver(name: str, field: str = "solver") -> None:
+    """Check that the back-end ``name`` exists and its package can be imported.
+
+    Raises:
+        ConfigError: naming ``field``: an unknown name, or a back-end whose package is not
+            installed (the message says what to install).
+    """
+    if not isinstance(name, str) or name not in _SOLVERS:
+        raise ConfigError(field, name, f"valid: {', '.join(SOLVER_NAMES)}")
+    try:
+        importlib.import_module(name)
+    except ImportError as error:
+        raise ConfigError(
+            field, name, f"the {name} package is not installed ({error}); {_INSTALL_HINTS[name]}"
+        ) from None
+
+
 def make_solver(name: str, nv: int, **options: Any) -> QPSolver:
     """Create a QP solver by name.
 
@@ -255,10 +286,10 @@ def make_solver(name: str, nv: int, **options: Any) -> QPSolver:
             ``polishing``).
 
     Raises:
-        ConfigError: unknown name or bad option.
+        ConfigError: unknown name, a back-end whose package is not installed (naming
+            ``solver`` and what to install), or a bad option.
     """
-    if not isinstance(name, str) or name not in _SOLVERS:
-        raise ConfigError("solver", name, f"valid: {', '.join(SOLVER_NAMES)}")
+    require_solver(name)
     try:
         return _SOLVERS[name](nv, **options)
     except TypeError as exc:
