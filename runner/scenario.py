@@ -480,6 +480,40 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     return data
 
 
+def set_dotted(data: dict[str, Any], key: str, value: Any, where: str) -> None:
+    """Set ``data[a][b][c] = value`` for ``key = 'a.b.c'`` (integer parts index lists).
+
+    ``data`` is a scenario as plain data (:func:`scenario_to_dict`); sweep grids and
+    ``predforce run --set`` set fields this way. A key whose first part is not a field, or
+    that goes through a part that is not a nested mapping or list index, is a
+    :class:`ConfigError` naming ``<where>.<key>``.
+    """
+    parts = key.split(".")
+    if parts[0] not in data:
+        raise ConfigError(
+            f"{where}.{key}", value, f"unknown scenario field; valid: {', '.join(sorted(data))}"
+        )
+    node: Any = data
+    for depth, part in enumerate(parts):
+        last = depth == len(parts) - 1
+        if isinstance(node, dict) and (last or isinstance(node.get(part), (dict, list))):
+            if last:
+                node[part] = value
+            else:
+                node = node[part]
+        elif isinstance(node, list) and part.isdigit() and int(part) < len(node):
+            if last:
+                node[int(part)] = value
+            else:
+                node = node[int(part)]
+        else:
+            raise ConfigError(
+                f"{where}.{key}",
+                value,
+                f"{'.'.join(parts[: depth + 1])!r}: no such nested field or list index",
+            )
+
+
 # ----------------------------------------------------------------------------- loading
 
 

@@ -26,6 +26,12 @@ Outputs in ``DIR``:
   recorded as failed with the reason.
 - ``results.csv``: one row per run; ``results.md``: one row per grid point, the
   metrics averaged over the seeds that ran.
+- with ``keep_logs`` (``predforce sweep --keep-logs``), each run's ``log.csv``,
+  ``scenario.json`` and ``provenance.json`` beside its record in ``runs/<id>/``, so that
+  ``predforce check``, ``replay`` and ``plot`` take that folder as a run folder (its
+  ``metrics.json`` is the record, which holds the run's metrics). Logs are not kept by
+  default (a 60 s run's log.csv is ~33 MB). The workers write these files themselves: on a
+  dask cluster ``DIR`` must be a folder they share, at the same path.
 
 Runs go to local processes (``concurrent.futures``), or to a dask.distributed cluster
 given its scheduler address; the records are written by the process that started the
@@ -59,6 +65,7 @@ from predforce.scenario import (
     load_scenario,
     scenario_from_dict,
     scenario_to_dict,
+    set_dotted,
 )
 
 GRID_FILE_KEYS = ("base", "overrides", "grid", "seeds")
@@ -166,7 +173,7 @@ def expand_grid(spec: Any, base_dir: Path = Path()) -> Sweep:
         keys.append("seed")
     base_data = scenario_to_dict(base)
     for key, value in fixed.items():
-        _set_dotted(base_data, str(key), value, "overrides")
+        set_dotted(base_data, str(key), value, "overrides")
     runs: dict[str, SweepRun] = {}  # points that resolve to the same scenario run once
     for product in products:
         names = list(product)
@@ -232,38 +239,10 @@ def _seeds(seeds: Any) -> list[int] | None:
     raise ConfigError("seeds", seeds, "must be a count >= 1 or a non-empty list of integers >= 0")
 
 
-def _set_dotted(data: dict[str, Any], key: str, value: Any, where: str) -> None:
-    """Set ``data[a][b][c] = value`` for ``key = 'a.b.c'`` (integer parts index lists)."""
-    parts = key.split(".")
-    if parts[0] not in data:
-        raise ConfigError(
-            f"{where}.{key}", value, f"unknown scenario field; valid: {', '.join(sorted(data))}"
-        )
-    node: Any = data
-    for depth, part in enumerate(parts):
-        last = depth == len(parts) - 1
-        if isinstance(node, dict) and (last or isinstance(node.get(part), (dict, list))):
-            if last:
-                node[part] = value
-            else:
-                node = node[part]
-        elif isinstance(node, list) and part.isdigit() and int(part) < len(node):
-            if last:
-                node[int(part)] = value
-            else:
-                node = node[int(part)]
-        else:
-            raise ConfigError(
-                f"{where}.{key}",
-                value,
-                f"{'.'.join(parts[: depth + 1])!r}: no such nested field or list index",
-            )
-
-
 def _resolve(base_data: Mapping[str, Any], point: Mapping[str, Any]) -> SweepRun:
     data = json.loads(json.dumps(base_data))
     for key, value in point.items():
-        _set_dotted(data, key, value, "grid")
+        set_dotted(data, key, value, "grid")
     label = _slug(point)
     try:
         scenario = scenario_from_dict(data)
@@ -300,13 +279,18 @@ def _slug(point: Mapping[str, Any]) -> str:
 # ----------------------------------------------------------------------------- one run
 
 
-def run_one(run: SweepRun) -> dict[str, Any]:
-    """Simulate one run and return its record (no files). Runs in a worker process."""
+def run_one(run: SweepRun, keep_dir: Path | None = None) -> dict[str, Any]:
+    """Simulate one run and return its record. Runs in a worker process.
+
+    No files, unless ``keep_dir`` is given: then the run's folder is ``keep_dir/<id>``
+    (log.csv, scenario.json, provenance.json, and a metrics.json the record replaces).
+    """
     from predforce.simulation import simulate
 
     record: dict[str, Any] = {"run_id": run.run_id, "point": dict(run.point)}
+    out_dir = None if keep_dir is None else keep_dir / run.run_id
     try:
-        result = simulate(scenario_from_dict(run.scenario))
+        result = simulate(scenario_from_dict(run.scenario), out_dir=out_dir)
     except PredforceError as error:
         return {**record, "status": STATUS_FAILED, "error": str(error), "metrics": None}
     metrics = dict(result.metrics)
@@ -396,6 +380,7 @@ def run_sweep(
     scheduler: str | None = None,
     progress: bool = True,
     on_start: Callable[[int, int], None] | None = None,
+    keep_logs: bool = False,
 ) -> SweepOutcome:
     """Run the runs of ``sweep`` that are not done yet, then write the result tables.
 
@@ -406,6 +391,8 @@ def run_sweep(
         scheduler: a dask.distributed scheduler address, e.g. ``tcp://10.0.0.5:8786``.
         progress: show a tqdm progress bar (runs).
         on_start: called as ``on_start(already_done, to_run)`` before the first run.
+        keep_logs: keep each run's log.csv and scenario.json in ``out_dir/runs/<id>`` (runs
+            done before, without it, keep only their records).
 
     Raises:
         ConfigError: ``jobs < 1``, dask missing, or the scheduler unreachable.
@@ -416,15 +403,16 @@ def run_sweep(
         raise ConfigError("jobs", jobs, "must be >= 1")
     out_dir.mkdir(parents=True, exist_ok=True)
     pending = [run for run in sweep.runs if read_record(out_dir, run) is None]
+    keep_dir = (out_dir / "runs").resolve() if keep_logs else None
     already_done = len(sweep.runs) - len(pending)
     if on_start is not None:
         on_start(already_done, len(pending))
     with tqdm(total=len(sweep.runs), initial=already_done, unit="run", disable=not progress) as bar:
         if pending:
             finished = (
-                _run_on_dask(pending, scheduler)
+                _run_on_dask(pending, scheduler, keep_dir)
                 if scheduler is not None
-                else _run_locally(pending, jobs)
+                else _run_locally(pending, jobs, keep_dir)
             )
             for record in finished:
                 write_record(out_dir, record)
@@ -434,12 +422,16 @@ def run_sweep(
     return SweepOutcome(records, already_done, len(pending), csv_path, md_path)
 
 
-def _run_locally(pending: Sequence[SweepRun], jobs: int | None) -> Iterator[dict[str, Any]]:
+def _run_locally(
+    pending: Sequence[SweepRun], jobs: int | None, keep_dir: Path | None = None
+) -> Iterator[dict[str, Any]]:
     workers = min(jobs or os.cpu_count() or 1, len(pending))
     context = multiprocessing.get_context("spawn")
     executor = ProcessPoolExecutor(max_workers=workers, mp_context=context)
     try:
-        futures: set[Future[dict[str, Any]]] = {executor.submit(run_one, r) for r in pending}
+        futures: set[Future[dict[str, Any]]] = {
+            executor.submit(run_one, r, keep_dir) for r in pending
+        }
         while futures:
             finished, futures = wait(futures, return_when=FIRST_COMPLETED)
             for future in finished:
@@ -448,7 +440,9 @@ def _run_locally(pending: Sequence[SweepRun], jobs: int | None) -> Iterator[dict
         executor.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_on_dask(pending: Sequence[SweepRun], address: str) -> Iterator[dict[str, Any]]:
+def _run_on_dask(
+    pending: Sequence[SweepRun], address: str, keep_dir: Path | None = None
+) -> Iterator[dict[str, Any]]:
     try:
         from dask.distributed import Client, as_completed
     except ImportError:
@@ -462,7 +456,7 @@ def _run_on_dask(pending: Sequence[SweepRun], address: str) -> Iterator[dict[str
     except (OSError, TimeoutError) as error:
         raise ConfigError("scheduler", address, f"cannot connect: {error}") from None
     try:
-        futures = client.map(run_one, list(pending), pure=False)
+        futures = client.map(run_one, list(pending), keep_dir=keep_dir, pure=False)
         for future in as_completed(futures):
             yield future.result()
     finally:
