@@ -23,6 +23,7 @@ from typing import Any, NoReturn
 
 from predforce.errors import ConfigError, PredforceError
 from predforce.robots.arm import ROBOT_NAMES, robot_label
+from predforce.run_tools import add_compare_parser, add_plot_parser, cmd_compare, cmd_plot
 from predforce.scenario import (
     MODES,
     OPERATORS,
@@ -126,6 +127,13 @@ def _parser() -> argparse.ArgumentParser:
         "--scheduler", help="run on a dask.distributed cluster, e.g. tcp://10.0.0.5:8786"
     )
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.add_argument(
+        "--keep-logs",
+        action="store_true",
+        help="keep each run's log.csv and scenario.json in OUT/runs/<id> (for check, plot)",
+    )
+    add_plot_parser(commands)
+    add_compare_parser(commands)
     return parser
 
 
@@ -197,7 +205,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     try:
         outcome = run_sweep(
-            sweep, args.out, args.jobs, args.scheduler, not args.quiet, on_start=on_start
+            sweep,
+            args.out,
+            args.jobs,
+            args.scheduler,
+            not args.quiet,
+            on_start=on_start,
+            keep_logs=args.keep_logs,
         )
     except KeyboardInterrupt:
         print(
@@ -359,6 +373,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_check(args)
         if args.command == "sweep":
             return _cmd_sweep(args)
+        if args.command == "plot":
+            return cmd_plot(args)
+        if args.command == "compare":
+            return cmd_compare(args)
         return _cmd_run(args)
     except PredforceError as error:
         print(f"predforce: error: {error}", file=sys.stderr)
