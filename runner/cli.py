@@ -14,7 +14,9 @@ file system (a full disk) are one line too, with exit status 1.
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import os
+import re
 import signal
 import sys
 from collections.abc import Sequence
@@ -29,8 +31,12 @@ from predforce.scenario import (
     OPERATORS,
     PLACEMENTS,
     SOLVERS,
+    Scenario,
     builtin_scenario_names,
     load_scenario,
+    scenario_from_dict,
+    scenario_to_dict,
+    set_dotted,
 )
 from predforce.worlds.operators import OPERATOR_MODELS
 
@@ -50,8 +56,39 @@ OVERRIDE_OPTIONS: dict[str, str] = {
 }
 
 
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Adds "(default: ...)" to an option's help, unless the default is None, False or
+    empty (nothing to show: the options that override a scenario field say their default
+    themselves, :func:`_field_default`)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default in (None, False, [], argparse.SUPPRESS):
+            return action.help
+        return super()._get_help_string(action)
+
+
+def _field_default(name: str) -> str:
+    """The help's default of an option that overrides scenario field ``name``: the
+    scenario's value, else the field's default, read from :class:`Scenario`."""
+    value = Scenario.__dataclass_fields__[name].default
+    text = ("on" if value else "off") if isinstance(value, bool) else value
+    return f"(default: the scenario's {name}, else {text})"
+
+
+def _version() -> str:
+    try:
+        return importlib.metadata.version("predforce")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line (with a pointer to --help)."""
+    """An argument parser whose errors are one line (with a pointer to --help), and whose
+    help shows the defaults (subcommands' parsers are of this class too)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see: {self.prog} --help)\n")
@@ -62,6 +99,7 @@ def _parser() -> argparse.ArgumentParser:
         prog="predforce",
         description="Predictive-force control for constrained-trajectory work.",
     )
+    parser.add_argument("--version", action="version", version=f"predforce {_version()}")
     commands = parser.add_subparsers(dest="command", required=True)
 
     run = commands.add_parser("run", help="run a scenario in closed-loop simulation")
@@ -72,32 +110,79 @@ def _parser() -> argparse.ArgumentParser:
         help="a scenario file (YAML/JSON) or a built-in name (default: hinge-panel)",
     )
     run.add_argument("--out", type=Path, default=Path("runs/latest"), help="output folder")
-    run.add_argument("--mode", choices=MODES, help="override the scenario's mode")
+    run.add_argument(
+        "--mode", choices=MODES, help=f"override the scenario's mode {_field_default('mode')}"
+    )
     run.add_argument(
         "--robot",
         help=(
             f"override the robot: a preset ({', '.join(ROBOT_NAMES)}), any example-robot-data"
             " name (e.g. ur3_limited, z1) or a path to a .urdf file; for the tool frame, locked"
-            " joints and q_home use the scenario's robot: mapping (see predforce.robots.arm)"
+            " joints and q_home use the scenario's robot: mapping (README: Bring your own"
+            f" robot; experiments/scenarios/z1-hinge.yaml) {_field_default('robot')}"
         ),
     )
-    run.add_argument("--delay-s", type=float, help="override the one-way delay [s]")
-    run.add_argument("--duration-s", type=float, help="override the simulated duration [s]")
-    run.add_argument("--seed", type=int, help="override the random seed")
-    run.add_argument("--solver", choices=SOLVERS, help="override the QP solver")
-    run.add_argument("--noise-m", type=float, help="override the measurement noise [m]")
     run.add_argument(
-        "--operator", choices=OPERATORS, help="manual mode: simulated operator or input device"
+        "--delay-s",
+        type=float,
+        help=f"override the one-way delay [s] {_field_default('delay_s')}",
     )
     run.add_argument(
-        "--device-rotation-deg", type=float, help="view-device misalignment of the input [deg]"
+        "--duration-s",
+        type=float,
+        help=f"override the simulated duration [s] {_field_default('duration_s')}",
+    )
+    run.add_argument(
+        "--seed", type=int, help=f"override the random seed {_field_default('seed')}"
+    )
+    run.add_argument(
+        "--solver",
+        choices=SOLVERS,
+        help=f"override the QP solver (quadprog: the extra 'quadprog') {_field_default('solver')}",
+    )
+    run.add_argument(
+        "--noise-m",
+        type=float,
+        help=f"override the measurement noise [m] {_field_default('measurement_noise_m')}",
+    )
+    run.add_argument(
+        "--operator",
+        choices=OPERATORS,
+        help=f"manual mode: simulated operator or input device {_field_default('operator')}",
+    )
+    run.add_argument(
+        "--device-rotation-deg",
+        type=float,
+        help=(
+            "view-device misalignment of the input [deg] "
+            + _field_default("device_rotation_deg")
+        ),
     )
     run.add_argument(
         "--delay-compensation",
         choices=("on", "off"),
-        help="pair Pt with the Pc in force and look ahead (default on)",
+        help=(
+            "pair Pt with the Pc in force and look ahead "
+            + _field_default("delay_compensation")
+        ),
     )
-    run.add_argument("--placement", choices=PLACEMENTS, help="where the automatic generator runs")
+    run.add_argument(
+        "--placement",
+        choices=PLACEMENTS,
+        help=f"where the automatic generator runs {_field_default('generator_placement')}",
+    )
+    run.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        dest="settings",
+        help=(
+            "set any scenario field (repeatable); a dotted key sets a nested one, as in sweep"
+            " grids: --set faults.outlier_rate=0.05 --set model_error.axis_tilt_deg=3"
+            " --set path.sweep_deg=45; the value is read as YAML (0.05, true, null, [0, 0, 1])"
+        ),
+    )
     run.add_argument("--no-plot", action="store_true", help="do not write plot.png")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--viz", action="store_true", help="stream the run to a meshcat page")
@@ -251,6 +336,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         else args.delay_compensation == "on",
         generator_placement=args.placement,
     )
+    scenario = _with_settings(scenario, args.settings, args)
+    _check_solver(scenario.solver, "--solver" if args.solver is not None else "solver")
     _check_int_range(args.port, "--port", 1, 65535)
     if not args.host.strip():
         raise ConfigError("--host", args.host, "must not be empty")
@@ -270,8 +357,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         person = scenario.mode == "manual" and scenario.operator not in OPERATOR_MODELS
         with tqdm(total=total, unit="cycle", disable=args.quiet or person, leave=False) as bar:
 
-            def progress(cycle: int, _total: int) -> None:
+            def progress(cycle: int, total_cycles: int) -> None:
                 bar.update(cycle - bar.n)
+                if total_cycles != bar.total:  # the run ended early (completion): a full bar
+                    bar.total = total_cycles
+                    bar.refresh()
 
             observer = live.observe if live is not None else None
             result = simulate(scenario, out_dir=args.out, progress=progress, observer=observer)
@@ -321,6 +411,59 @@ def _with_overrides(scenario: Any, **overrides: Any) -> Any:
         raise
 
 
+_EXPONENT_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)[eE][+-]?\d+")
+"""A number in exponent form that YAML 1.1 reads as text (``1e-3``; ``1.0e-3`` it reads)."""
+
+
+def _with_settings(scenario: Scenario, settings: Sequence[str], args: Any) -> Scenario:
+    """``scenario`` with the ``--set KEY=VALUE`` settings (dotted keys, YAML values; see
+    :func:`predforce.scenario.set_dotted`); an error is named ``--set KEY``."""
+    if not settings:
+        return scenario
+    import yaml
+
+    named = {field: option for field, option in OVERRIDE_OPTIONS.items()
+             if getattr(args, option[2:].replace("-", "_"), None) is not None}  # fmt: skip
+    data = scenario_to_dict(scenario)
+    keys: list[str] = []
+    for item in settings:
+        key, equals, text = item.partition("=")
+        key = key.strip()
+        if not equals or not key:
+            raise ConfigError("--set", item, "expected KEY=VALUE, e.g. faults.outlier_rate=0.05")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as error:
+            reason = getattr(error, "problem", None) or " ".join(str(error).split())
+            raise ConfigError(f"--set {key}", text, f"not a YAML value: {reason}") from None
+        if isinstance(value, str) and _EXPONENT_NUMBER.fullmatch(value):
+            value = float(value)  # YAML 1.1 reads 1e-3 as text; a number was meant
+        if key.split(".")[0] in named:
+            option = named[key.split(".")[0]]
+            raise ConfigError(f"--set {key}", value, f"also given as {option}: give it once")
+        try:
+            set_dotted(data, key, value, "--set")
+        except ConfigError as error:
+            raise ConfigError(f"--set {key}", value, error.reason) from None
+        keys.append(key)
+    try:
+        return scenario_from_dict(data)
+    except ConfigError as error:
+        for key in keys:
+            if error.field == key or error.field.startswith((f"{key}.", f"{key}[")):
+                raise ConfigError(
+                    f"--set {key}", error.value, f"{error.reason} (scenario field {error.field})"
+                ) from None
+        raise
+
+
+def _check_solver(name: str, option: str) -> None:
+    """The QP back-end's package is installed (else one line naming what to install)."""
+    from predforce.control.qp.solvers import require_solver
+
+    require_solver(name, option)
+
+
 def _cmd_replay(args: argparse.Namespace) -> int:
     from predforce.viz.replay import write_replay
 
@@ -352,7 +495,48 @@ def format_summary(metrics: dict) -> str:
         value = metrics.get(key)
         text = f"{value:.4g}" if isinstance(value, float) else str(value)
         lines.append(f"{key:<28} {text}")
-    return "\n".join(lines)
+    return "\n".join(lines + _summary_notes(metrics))
+
+
+#: At most this many switch transitions are listed in the summary (metrics.json has all).
+SUMMARY_TRANSITIONS = 6
+
+
+def _summary_notes(metrics: dict) -> list[str]:
+    """The lines under the table: the operator, the switch's transitions, the supervisor's
+    events (counted by cause), the device events, and why a run stopped short."""
+    lines = []
+    if metrics.get("operator") is not None:
+        lines.append(f"operator: {metrics['operator']}")
+    transitions = metrics.get("switch_transitions")
+    if transitions:
+        shown = [
+            f"{tr['t_s']:.2f} s {tr['state']} ({tr['source']}, {tr['cause']})"
+            for tr in transitions[:SUMMARY_TRANSITIONS]
+        ]
+        more = len(transitions) - len(shown)
+        lines.append(
+            f"switch: {len(transitions)} transitions: " + "; ".join(shown)
+            + (f"; ... {more} more in metrics.json" if more > 0 else "")
+        )
+    events = metrics.get("supervisor_events")
+    if events:
+        causes: dict[str, list[dict]] = {}
+        for event in events:
+            causes.setdefault(event["cause"], []).append(event)
+        lines.append(
+            f"supervisor: {len(events)} events: "
+            + "; ".join(
+                f"{cause} x{len(group)} ({group[0]['action']}, first at {group[0]['t_s']:.2f} s:"
+                f" {group[0]['detail']})"
+                for cause, group in causes.items()
+            )
+        )
+    if metrics.get("device_events"):
+        lines.append(f"device events: {metrics['device_events']} (see events in metrics.json)")
+    if metrics.get("stall_reason"):
+        lines.append(f"not completed: {metrics['stall_reason']}")
+    return lines
 
 
 def _terminate(signum: int, _frame: object) -> None:

@@ -118,7 +118,8 @@ def simulate(
     Args:
         scenario: a validated scenario.
         out_dir: folder for ``log.csv`` (streamed) and ``metrics.json`` (atomic).
-        progress: called as ``progress(cycle, total_cycles)`` every 100 cycles.
+        progress: called as ``progress(cycle, total_cycles)`` every 100 cycles, and once
+            more when the run ends (at completion too) as ``progress(cycles, cycles)``.
         observer: called every cycle with a :class:`CycleState` (keep it cheap: it runs
             inside the control loop).
         source: the manual input source (default: from ``scenario.operator``); a live
@@ -146,6 +147,8 @@ def simulate(
     loop_start = time.perf_counter()
     try:
         _run_cycles(scenario, setup, loop, log, progress, observer)
+        if progress is not None:  # a full bar, also when the run completes early
+            progress(len(log), len(log))
     except BaseException as error:
         failure = error
         interrupted = f"{type(error).__name__}: {error}".rstrip(": ")
@@ -397,7 +400,7 @@ def _supervisor_lines(onboard: OnboardLoop) -> list[str]:
 
 
 def _metrics(scenario: Scenario, setup: RunSetup, log: RunLog) -> dict[str, Any]:
-    """The contract's metrics (METHOD 5.3) of the rows logged so far."""
+    """The contract's metrics (docs/method.md 5.3) of the rows logged so far."""
     return compute_metrics(
         setup.true_path,
         t_s=log.column("t"),
