@@ -1,6 +1,6 @@
 """The assist display (patent para. 0010): marks in the input device's own frame.
 
-From ``D = Pc - Pt``, the tangent ``T`` and the wanted force ``|Fd|`` (METHOD.md section 2),
+From ``D = Pc - Pt``, the tangent ``T`` and the wanted force ``|Fd|`` (docs/method.md section 2),
 the marks are the *device* motions that fix the force:
 
 - **cancel**: the command motion ``-Dv`` (removes the cross component), ``|Dv|`` [m];

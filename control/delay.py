@@ -1,7 +1,7 @@
 """What crosses the link between the ground (operator, assist, generator) and the robot,
 and what the ground needs to work under its delay.
 
-Delay compensation (METHOD.md section 3) needs three things from the ground side:
+Delay compensation (docs/method.md section 3) needs three things from the ground side:
 
 - a :class:`CommandHistory` of the commands sent, keyed by their send time (the *stamp*).
   The robot echoes in its telemetry the stamp of the command that was in force when Pt was

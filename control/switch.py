@@ -1,4 +1,4 @@
-"""The command switch of hybrid operation (METHOD.md section 3, patent paras. 0012, 0015).
+"""The command switch of hybrid operation (docs/method.md section 3, patent paras. 0012, 0015).
 
 Three sources feed the command: **MANUAL** (the operator's rate control only), **AUTO**
 (the predictive-force generator only) and **SHARED** (both; manual has priority).

@@ -3,7 +3,7 @@ state columns; and a table that reads a log by column name.
 
 The writer (:class:`predforce.runlog.RunLog`), the reader (:func:`predforce.runlog.read_log_csv`),
 ``predforce check``, the replay and the experiments all go through these names, never
-through positional offsets. The first blocks are the contract (METHOD 5.2): ``t, mode, s,
+through positional offsets. The first blocks are the contract (docs/method.md 5.2): ``t, mode, s,
 pt_*, pc_*, pd_*, f*`` then ``q0..q{n-1}``; predforce's extras follow, in a fixed order.
 """
 

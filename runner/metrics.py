@@ -1,4 +1,4 @@
-"""Run metrics exactly as METHOD.md 5.3 defines them, from logged arrays and the true path."""
+"""Run metrics exactly as docs/method.md 5.3 defines them, from logged arrays and the true path."""
 
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ def split_forces(path: ConstraintPath, s_m: np.ndarray, force_n: np.ndarray) -> 
 
 
 def working_window(s_m: np.ndarray, length_m: float) -> slice:
-    """Rows of the working window (METHOD.md 5.3), as a slice (possibly empty).
+    """Rows of the working window (docs/method.md 5.3), as a slice (possibly empty).
 
     From the first row with ``s >= 0.02 L`` to the first row with ``s >= 0.99 L``, both
     included; on a run that never gets that far, to the last row in which s changed by
@@ -86,7 +86,7 @@ def compute_metrics(
     q_max: np.ndarray,
     target_force_n: float,
 ) -> dict[str, Any]:
-    """The METHOD.md 5.3 metrics of one run.
+    """The docs/method.md 5.3 metrics of one run.
 
     Metrics of an empty working window (the point never reached 2% of the path) are
     ``None`` (JSON null), never NaN. ``joint_limit_violations`` counts the rows with a

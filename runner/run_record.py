@@ -61,7 +61,7 @@ class RunRecord:
         scenario: the scenario being run.
         robot_name: the robot's name for the records (its URDF file is found from
             ``scenario.robot``).
-        metrics: the METHOD.md 5.3 metrics of the rows of a log.
+        metrics: the docs/method.md 5.3 metrics of the rows of a log.
         every_s: least wall time between two provisional records [s].
         clock: the wall clock [s].
     """

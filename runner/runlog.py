@@ -1,4 +1,4 @@
-"""The per-cycle run log (METHOD.md 5.2): kept in memory and streamed to log.csv in chunks."""
+"""The per-cycle run log (docs/method.md 5.2): kept in memory and streamed to log.csv in chunks."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import numpy as np
 from predforce.logschema import HEAD_BLOCKS, TAIL_BLOCKS, LogTable, log_columns
 
 BASE_COLUMNS = tuple(name for block in HEAD_BLOCKS for name in block.columns)
-"""The contract's columns before the joints (METHOD 5.2); the schema is in
+"""The contract's columns before the joints (docs/method.md 5.2); the schema is in
 :mod:`predforce.logschema`."""
 _ASSIST_BLOCKS = (
     "telemetry_time", "paired_d", "cue_cancel", "cue_drive", "cue_torque", "deflection",

@@ -1,4 +1,4 @@
-"""Scenario files (METHOD.md 5.1): loading, validation and the built-in scenarios.
+"""Scenario files (docs/method.md 5.1): loading, validation and the built-in scenarios.
 
 A scenario is a YAML or JSON mapping. Every field is validated here, at the boundary:
 a bad value raises :class:`~predforce.errors.ConfigError` naming the field and the value.

@@ -301,7 +301,7 @@ def run_one(run: SweepRun, keep_dir: Path | None = None) -> dict[str, Any]:
 def tangent_error_deg(result: Any) -> dict[str, float | None]:
     """RMS and max angle between the logged (estimated) tangent and the true one [deg].
 
-    Over the working window (METHOD.md 5.3), on rows where the estimate is valid.
+    Over the working window (docs/method.md 5.3), on rows where the estimate is valid.
     """
     log = result.log
     s_m = log.column("s")

@@ -1,4 +1,4 @@
-"""The CLI contract of METHOD.md 5.2/5.3: files, columns, keys, and metrics that recompute."""
+"""The CLI contract of docs/method.md 5.2/5.3: files, columns, keys, and metrics that recompute."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""METHOD.md 5.3 metric definitions on hand-made logs with known answers."""
+"""docs/method.md 5.3 metric definitions on hand-made logs with known answers."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """End-to-end closed-loop tests of ``predforce.simulation.simulate``.
 
 These run the whole loop (truss plant -> measurement -> command source -> rate limit ->
-QP -> arm) and check what a robotics user relies on: the METHOD.md 5.3 metrics on the
+QP -> arm) and check what a robotics user relies on: the docs/method.md 5.3 metrics on the
 built-in scenarios, the physics of every logged row, determinism under seeded noise,
 error reporting for bad set-ups, and the outputs of an interrupted run.
 

@@ -14,7 +14,7 @@ motor noise (an Ornstein-Uhlenbeck process, std ``motor_noise``, time constant 0
 The forward speed is the operator's "how hard am I pushing": they hold it and adjust it
 to the drive mark (an integrating, crossover-model operator, McRuer & Jex 1967).
 
-**Assisted** (METHOD.md section 3): ``f``, ``e_t``, ``c``, ``r`` are read off the marks,
+**Assisted** (docs/method.md section 3): ``f``, ``e_t``, ``c``, ``r`` are read off the marks,
 which are already in the device frame; reaction time ``theta`` = 0.25 s.
 
 **Unassisted**: from the scene they see the direction of travel ``T`` (perception noise

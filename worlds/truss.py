@@ -1,4 +1,4 @@
-"""Quasi-static plant of the constrained work object (truss panel, mast) (METHOD.md 5.1).
+"""Quasi-static plant of the constrained work object (truss panel, mast) (docs/method.md 5.1).
 
 The point of action ``Pt = P(s)`` can only move along the path. With ``F`` the force
 and ``tau`` the torque the arm applies in world, ``T*(s)`` the true unit tangent and

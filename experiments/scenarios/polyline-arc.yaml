@@ -1,4 +1,4 @@
-# A polyline scenario written per METHOD.md 5.1: points in the robot base frame [m];
+# A polyline scenario written per docs/method.md 5.1: points in the robot base frame [m];
 # the point of action starts at the first point and travels toward the last. These 19
 # points trace a quarter circle of radius 0.2 m in the horizontal plane z = 0.30 m
 # (a 5 deg turn at each vertex). The grasp orientation is constant: the home tool orientation.

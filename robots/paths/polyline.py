@@ -1,4 +1,4 @@
-"""Piecewise-linear path through a list of points (METHOD.md 5.1).
+"""Piecewise-linear path through a list of points (docs/method.md 5.1).
 
 With distinct vertices ``V_0 .. V_n``, segment lengths ``l_i = |V_{i+1} - V_i|``,
 cumulative lengths ``S_0 = 0, S_{i+1} = S_i + l_i`` and unit directions
