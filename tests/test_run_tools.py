@@ -1,5 +1,6 @@
 """The tools around a run folder: ``predforce plot``, ``predforce compare`` and the run
-folders ``predforce sweep --keep-logs`` keeps (``check`` and ``plot`` work on them).
+folders ``predforce sweep --keep-logs`` keeps (``check``, ``plot``, ``replay`` and
+``compare`` work on them).
 
 Runs are short (1-2 s simulated, about a second of wall time each).
 """
@@ -197,6 +198,9 @@ def test_sweep_keep_logs_keeps_run_folders_that_check_and_plot_take(
         assert "every invariant holds" in capsys.readouterr().out
         assert main(["plot", str(folder)]) == 0
         assert (folder / "report.png").read_bytes()[:8] == PNG_MAGIC
+    html = tmp_path / "replay.html"
+    assert main(["replay", str(folders[0]), "--html", str(html)]) == 0
+    assert html.read_text().startswith("<!DOCTYPE html>")
     # The sweep's record holds the run's metrics: compare reads them from it.
     capsys.readouterr()
     assert main(["compare", *map(str, folders), "--out", str(tmp_path / "c.png")]) == 0
