@@ -62,6 +62,8 @@ class RunRecord:
         robot_name: the robot's name for the records (its URDF file is found from
             ``scenario.robot``).
         metrics: the docs/method.md 5.3 metrics of the rows of a log.
+        stall: ``stall_reason`` and ``stalled_at_s`` of the rows of a log (a stall so far;
+            None: both null).
         every_s: least wall time between two provisional records [s].
         clock: the wall clock [s].
     """
@@ -74,6 +76,7 @@ class RunRecord:
         metrics: Callable[[RunLog], dict[str, Any]],
         every_s: float = CHECKPOINT_EVERY_S,
         clock: Callable[[], float] = time.monotonic,
+        stall: Callable[[RunLog], dict[str, Any]] | None = None,
     ) -> None:
         out_dir.mkdir(parents=True, exist_ok=True)
         self.out_dir = out_dir
@@ -83,6 +86,7 @@ class RunRecord:
         self._robot_name = robot_name
         self.robot_urdf = robot_urdf(scenario.robot)
         self._metrics = metrics
+        self._stall = stall
         self._every_s = every_s
         self._clock = clock
         self._next_s = -math.inf
@@ -123,9 +127,13 @@ class RunRecord:
                 "packets_lost": None,
                 "device_events": int(np.count_nonzero(log.column("device_ok") == 0)),
                 "events": [],
+                "stall_reason": None,
+                "stalled_at_s": None,
                 "checkpoint": True,
             }
         )
+        if self._stall is not None:
+            record.update(self._stall(log))
         return record
 
     def finish(self, metrics: Mapping[str, Any]) -> None:

@@ -125,6 +125,10 @@ class Scenario:
     initial_tangent: tuple[float, float, float] | None = None
     model_error: ModelError = field(default_factory=ModelError)
     stop_on_completion: bool = True
+    stop_on_stall_s: float | None = None
+    """End the run once the point of action has not moved (by more than 0.1 mm) for this
+    long [s] (None: run the whole duration_s). A stall is reported either way
+    (``stall_reason`` in metrics.json, :mod:`predforce.stall`)."""
     operator: str = "assisted"
     device_rotation_deg: float = 0.0
     device_rotation_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
@@ -204,6 +208,7 @@ _OPTIONAL_NUMBERS: dict[str, tuple[float, float, bool]] = {
     "torque_limit_n_m": (0.0, 1e5, True),
     "stale_timeout_s": (0.0, 1e4, True),
     "jam_at_s_m": (0.0, 1e4, False),
+    "stop_on_stall_s": (0.0, 1e5, True),
 }
 
 

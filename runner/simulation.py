@@ -51,6 +51,7 @@ from predforce.robots.paths import ConstraintPath
 from predforce.run_record import RunRecord
 from predforce.runlog import RowSlots, RunLog
 from predforce.scenario import Scenario
+from predforce.stall import StallWatch, diagnose_stall
 from predforce.viz.cycle_state import CycleState
 from predforce.worlds.kinematic import KinematicWorld
 from predforce.worlds.link import Link
@@ -133,7 +134,13 @@ def simulate(
         prepare(loop)
     out = None if out_dir is None else Path(out_dir)
     record = (  # writes scenario.json now and metrics.json as the run goes
-        RunRecord(out, scenario, setup.robot.name, partial(_metrics, scenario, setup))
+        RunRecord(
+            out,
+            scenario,
+            setup.robot.name,
+            partial(_metrics, scenario, setup),
+            stall=partial(_checkpoint_stall, scenario, setup),
+        )
         if out is not None
         else None
     )
@@ -159,6 +166,7 @@ def simulate(
             loop.ground.source.close()
     metrics = _metrics(scenario, setup, log)
     metrics.update(_run_summary(scenario, loop, log, interrupted, loop_s))
+    metrics.update(_stall(scenario, setup, log, loop, finished=interrupted is None))
     metrics["wall_time_s"] = time.perf_counter() - wall_start
     if record is not None:
         record.finish(metrics)
@@ -188,6 +196,8 @@ def _run_cycles(
     plan = _RowPlan.of(log.slots, setup.robot.nq)
     row[plan.hybrid.start :] = 0.0
     end_s_m = 0.99 * setup.true_path.length_m
+    stall_s = scenario.stop_on_stall_s
+    watch = None if stall_s is None else StallWatch(stall_s, world.state.s_m)
     pace = ground.source is not None and ground.source.live
     loop_start = time.perf_counter()
     for k in range(total_cycles):
@@ -220,6 +230,8 @@ def _run_cycles(
             progress(k, total_cycles)
         done = commander.finished(t_s) if commander is not None else world.state.s_m >= end_s_m
         if scenario.stop_on_completion and done:
+            break
+        if watch is not None and watch.stalled(t_s, world.state.s_m):
             break
         world.advance(dt_s)
 
@@ -393,6 +405,31 @@ def _run_summary(
     elif onboard.supervisor is not None:
         summary["supervisor_events"] = event_records(onboard.supervisor.events)
     return summary
+
+
+def _stall(
+    scenario: Scenario, setup: RunSetup, log: RunLog, loop: SimulatedSystem, finished: bool
+) -> dict[str, Any]:
+    """``stall_reason`` and ``stalled_at_s`` of the run (:mod:`predforce.stall`)."""
+    onboard, ground = loop.onboard, loop.ground
+    if ground.commander is not None:
+        records = ground.commander.summary()["supervisor_events"]
+    else:
+        records = [] if onboard.supervisor is None else event_records(onboard.supervisor.events)
+    diagnosis = diagnose_stall(
+        scenario,
+        log,
+        setup.true_path.length_m,
+        finished=finished,
+        events=ground.events,
+        supervisor_events=records,
+    )
+    return diagnosis._asdict()
+
+
+def _checkpoint_stall(scenario: Scenario, setup: RunSetup, log: RunLog) -> dict[str, Any]:
+    """The stall keys of a provisional record: a stall so far, from the log alone."""
+    return diagnose_stall(scenario, log, setup.true_path.length_m, finished=False)._asdict()
 
 
 def _supervisor_lines(onboard: OnboardLoop) -> list[str]:
