@@ -38,6 +38,7 @@ from predforce.control.tangent import (
     WindowFitTangentEstimator,
     make_estimator,
 )
+from predforce.control.tangent.circle_fit import _hyper_circle, _hyper_coefficients
 from predforce.errors import ConfigError
 
 SPEED_M_PER_CYCLE = 5e-5
@@ -394,3 +395,118 @@ def test_history_buffer_is_bounded() -> None:
         estimator.update(p)
         assert estimator.sample_count <= capacity
     assert estimator.estimate.valid
+
+
+# ----------------------------------------------------------------------------- hyper fit
+# Mutation testing found the circle fit's algebra unchecked: a wrong moment or polynomial
+# coefficient still gave a usable tangent on the closed-loop paths. These tests compare the
+# fit with an independent solution of the same problem on noisy, weighted arcs.
+
+
+def _reference_hyper_fit(u: np.ndarray, v: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Chernov's hyper fit by the generalised eigenproblem ``M A = eta N A`` (smallest
+    positive eta), for centred data; ``A = (a, b, c, d)`` with ``b^2 + c^2 - 4ad = 1``."""
+    z = u * u + v * v
+    design = np.column_stack([z, u, v, np.ones_like(u)])
+    moments = (design * weights[:, None]).T @ design / weights.sum()
+    mz = moments[0, 3]
+    constraint = np.array(
+        [[8 * mz, 0, 0, 2], [0, 1, 0, 0], [0, 0, 1, 0], [2, 0, 0, 0]], dtype=float
+    )
+    values, vectors = np.linalg.eig(np.linalg.solve(constraint, moments))
+    values = values.real
+    positive = np.flatnonzero(values > -1e-12 * np.abs(values).max())
+    best = positive[np.argmin(values[positive])]
+    a, b, c, d = vectors[:, best].real
+    return np.array([a, b, c, d]) / math.sqrt(b * b + c * c - 4 * a * d)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    radius=st.floats(0.05, 2.0),
+    span_rad=st.floats(0.3, 2.5),
+    noise_ratio=st.floats(1e-4, 2e-2),
+    seed=st.integers(0, 2**31 - 1),
+)
+def test_hyper_coefficients_solve_the_hyper_fit(
+    radius: float, span_rad: float, noise_ratio: float, seed: int
+) -> None:
+    rng = np.random.default_rng(seed)
+    angles = np.linspace(0.0, span_rad, 40)
+    points = radius * np.column_stack([np.cos(angles), np.sin(angles)])
+    points += rng.normal(0.0, noise_ratio * radius, points.shape)
+    weights = rng.uniform(0.2, 1.0, len(angles))
+    centred = points - weights @ points / weights.sum()
+    scale = math.sqrt(float(weights @ (centred**2).sum(axis=1)) / weights.sum())
+    u, v = centred[:, 0] / scale, centred[:, 1] / scale
+    found = _hyper_coefficients(u, v, u * u + v * v, weights, float(weights.sum()))
+    assert found is not None
+    expected = _reference_hyper_fit(u, v, weights)
+    sign = 1.0 if expected[0] * found[0] > 0 else -1.0
+    np.testing.assert_allclose(found, sign * expected, rtol=1e-6, atol=1e-8)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    radius=st.floats(0.05, 2.0),
+    start_rad=st.floats(-math.pi, math.pi),
+    span_rad=st.floats(0.2, 2.0),
+    seed=st.integers(0, 2**31 - 1),
+)
+def test_hyper_circle_finds_the_circle_of_an_exact_arc(
+    radius: float, start_rad: float, span_rad: float, seed: int
+) -> None:
+    """An arc in a random plane: the curvature, the direction to the centre and the tangent
+    at the last point, and a zero residual."""
+    rng = np.random.default_rng(seed)
+    frame, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    e1, e2 = frame[:, 0], frame[:, 1]
+    centre = rng.uniform(-1.0, 1.0, 3)
+    angles = start_rad + np.linspace(0.0, span_rad, 30)
+    points = centre + radius * (np.outer(np.cos(angles), e1) + np.outer(np.sin(angles), e2))
+    weights = rng.uniform(0.2, 1.0, len(angles))
+    centroid = weights @ points / weights.sum()
+    travel = points[-1] - points[len(points) // 2]
+    circle = _hyper_circle(points - centroid, weights, points[-1] - centroid, e1, e2, travel)
+    assert circle is not None
+    tangent, toward_centre, curvature, ssr = circle
+    end = angles[-1]
+    np.testing.assert_allclose(curvature, 1.0 / radius, rtol=1e-7)
+    true_toward = -(np.cos(end) * e1 + np.sin(end) * e2)
+    np.testing.assert_allclose(toward_centre, true_toward, atol=1e-7)
+    np.testing.assert_allclose(tangent, -np.sin(end) * e1 + np.cos(end) * e2, atol=1e-7)
+    assert ssr < 1e-18 * max(1.0, radius**2) * len(angles) + 1e-24
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    radius=st.floats(0.05, 2.0),
+    span_rad=st.floats(0.5, 2.5),
+    noise_ratio=st.floats(1e-3, 1e-2),
+    seed=st.integers(0, 2**31 - 1),
+)
+def test_hyper_circle_residual_is_the_distance_to_the_fitted_circle(
+    radius: float, span_rad: float, noise_ratio: float, seed: int
+) -> None:
+    """On a noisy arc: the weighted sum of squared distances the fit reports equals the one
+    measured from the fitted centre and radius (the significance test relies on it)."""
+    rng = np.random.default_rng(seed)
+    e1, e2 = np.eye(3)[0], np.eye(3)[1]
+    angles = np.linspace(0.0, span_rad, 40)
+    points = radius * (np.outer(np.cos(angles), e1) + np.outer(np.sin(angles), e2))
+    points[:, :2] += rng.normal(0.0, noise_ratio * radius, (len(angles), 2))
+    weights = rng.uniform(0.2, 1.0, len(angles))
+    centroid = weights @ points / weights.sum()
+    centred = points - centroid
+    travel = points[-1] - points[len(points) // 2]
+    circle = _hyper_circle(centred, weights, centred[-1], e1, e2, travel)
+    assert circle is not None
+    _, _, curvature, ssr = circle
+    scale = math.sqrt(float(weights @ (centred**2).sum(axis=1)) / weights.sum())
+    u, v = centred[:, 0] / scale, centred[:, 1] / scale
+    a, b, c, _ = _reference_hyper_fit(u, v, weights)
+    centre = -np.array([b, c]) / (2 * a) * scale
+    fitted_radius = 1.0 / (2 * abs(a)) * scale
+    np.testing.assert_allclose(curvature, 1.0 / fitted_radius, rtol=1e-6)
+    distances = np.linalg.norm(centred[:, :2] - centre, axis=1) - fitted_radius
+    np.testing.assert_allclose(ssr, float(weights @ distances**2), rtol=0.02)
