@@ -106,6 +106,9 @@ def test_predforce_compare_prints_each_runs_figures_and_overlays_them(
         for key in ("normal_force_ratio", "tangent_force_error_ratio", "peak_force_n"):
             assert f" {metrics[key]:.4g} " in row, (key, row)
         assert f" {metrics['scenario']} " in row and f" {metrics['mode']} " in row
+        assert metrics["completed"] is False  # short runs: the table says why
+        assert lines[0].endswith(" why not completed |")
+        assert row.endswith(f" {metrics['stall_reason'].replace('|', '/')} |")
     assert out.read_bytes()[:8] == PNG_MAGIC
 
     fig = compare_figure(read_runs([runs["auto"], runs["hybrid"]]))

@@ -44,12 +44,18 @@ def _run_metrics(run: RunFolder) -> Mapping[str, Any]:
 
 
 def compare_table(runs: Sequence[RunFolder]) -> str:
-    """A Markdown table: one row per run, one column per metric of :data:`COMPARE_METRICS`."""
+    """A Markdown table: one row per run, one column per metric of :data:`COMPARE_METRICS`,
+    and a last column with the ``stall_reason`` of the runs that did not complete (when any
+    has one)."""
+    stalled = any(run.metrics.get("stall_reason") for run in runs)
     header = ["run", *(title for _, title in COMPARE_METRICS)]
+    header += ["why not completed"] if stalled else []
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for run in runs:
         metrics = _run_metrics(run)
         cells = [run.name, *(_cell(metrics.get(key)) for key, _ in COMPARE_METRICS)]
+        if stalled:
+            cells.append(_cell(metrics.get("stall_reason") or ""))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
