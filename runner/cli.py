@@ -59,10 +59,13 @@ OVERRIDE_OPTIONS: dict[str, str] = {
 class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """Adds "(default: ...)" to an option's help, unless the default is None, False or
     empty (nothing to show: the options that override a scenario field say their default
-    themselves, :func:`_field_default`)."""
+    themselves, :func:`_field_default`) or the help already names it."""
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
-        if action.default in (None, False, [], argparse.SUPPRESS):
+        text = action.help or ""
+        if action.default in (None, False, [], argparse.SUPPRESS) or "default" in text:
+            return action.help
+        if str(action.default) in text:
             return action.help
         return super()._get_help_string(action)
 

@@ -73,6 +73,18 @@ def test_every_subcommand_help_uses_the_defaults_formatter(
     assert "(default: None)" not in _help(capsys, "sweep")
 
 
+def test_a_help_that_names_its_default_is_left_alone() -> None:
+    from predforce.cli import _Parser
+
+    parser = _Parser(prog="x")
+    parser.add_argument("--out", default="x.png", help="the PNG to write (x.png)")
+    parser.add_argument("--jobs", default=4, help="workers (default: all cores)")
+    parser.add_argument("--host", default="h", help="address")
+    text = " ".join(parser.format_help().split())
+    assert "(x.png) (default" not in text and "cores) (default" not in text
+    assert "address (default: h)" in text
+
+
 def test_version_option(capsys: pytest.CaptureFixture[str]) -> None:
     import importlib.metadata
 
