@@ -181,7 +181,8 @@ class OnboardLoop:
         self._target = CommandTarget(p_tool, rotation_tool, self.initial_tangent, False)
         self._force, self._torque = np.zeros(3), np.zeros(3)
         self._qp_ok = True
-        self._command = SentCommand(-self.dt_s, p_tool.copy(), rotation_tool.copy())
+        # The command in force (echoed in telemetry): its stamp, position and orientation.
+        self._command_in_force = (-self.dt_s, p_tool.copy(), rotation_tool.copy())
         self.guard.anchor(-self.dt_s, point)
         self.stale_cycles = self.qp_failures = 0
         self.events = []
@@ -196,15 +197,21 @@ class OnboardLoop:
     def sense(self, sample: SensorSample, q: np.ndarray | None = None) -> SenseResult:
         """Stages 1-2: guard and filter the sample; returns the verdict and the telemetry
         (with the command in force, the force, torque and joints ``q``, for the ground)."""
+        rejected = self._accept(sample)
+        if rejected is not None:
+            return SenseResult(rejected, None)
+        return SenseResult(None, self.telemetry(sample, self._measured.p_act, q))
+
+    def _accept(self, sample: SensorSample) -> str | None:
+        """Guard and filter the sample; None when accepted, else the guard's reason."""
         if not self._ready:
             raise RuntimeFaultError("OnboardLoop: call reset(q) before the first cycle")
         self._force, self._torque = sample.force_n, sample.torque_n_m
         rejected = self.guard.check(sample.t_s, sample.p_act)
-        if rejected is not None:
-            return SenseResult(rejected, None)
-        p_meas = self.point_filter.update(sample.p_act)
-        self._measured = Measurement(sample.t_s, p_meas, sample.rotation_act)
-        return SenseResult(None, self.telemetry(sample, p_meas, q))
+        if rejected is None:
+            p_meas = self.point_filter.update(sample.p_act)
+            self._measured = Measurement(sample.t_s, p_meas, sample.rotation_act)
+        return rejected
 
     def telemetry(
         self, sample: SensorSample, p_meas: np.ndarray, q: np.ndarray | None = None
@@ -214,10 +221,10 @@ class OnboardLoop:
             sample.t_s,
             p_meas,
             sample.rotation_act,
-            self._command.stamp_s,
+            self._command_in_force[0],
             sample.latched,
             sample.at_end,
-            self._command,
+            SentCommand(*self._command_in_force),
             sample.force_n,
             sample.torque_n_m,
             q,
@@ -241,8 +248,12 @@ class OnboardLoop:
         """
         stale_hold = False
         if command is None:
-            command, stale_hold = self._onboard_command(t_s)
-        self._command = command
+            stale_hold = self._aim_onboard(t_s)
+            p_cmd, rotation_cmd = self._p_sent, self._rotation_sent
+            self._command_in_force = (t_s, p_cmd, rotation_cmd)
+        else:
+            p_cmd, rotation_cmd = command.p_cmd, command.rotation_cmd
+            self._command_in_force = command
         p_arm, rotation_arm = self._p_arm, self._rotation_arm
         action, event_code, reason = Action.NONE, 0, ""
         if self.supervisor is not None:
@@ -252,12 +263,15 @@ class OnboardLoop:
             action, events = self.supervisor.check(check)
             if events:
                 event_code, reason = CAUSES.index(events[0].cause) + 1, events[0].detail
-        p_goal, rotation_goal = reaction_target(
-            action,
-            (p_arm, rotation_arm),
-            (self._measured.p_act, self._measured.rotation_act),
-            (command.p_cmd, command.rotation_cmd),
-        )
+        if action == Action.NONE:  # the common case, without building the alternatives
+            p_goal, rotation_goal = p_cmd, rotation_cmd
+        else:
+            p_goal, rotation_goal = reaction_target(
+                action,
+                (p_arm, rotation_arm),
+                (self._measured.p_act, self._measured.rotation_act),
+                (p_cmd, rotation_cmd),
+            )
         self._p_arm = step_toward(p_arm, p_goal, self.max_step_m)
         self._rotation_arm = turn_toward(rotation_arm, rotation_goal, self.max_turn_rad)
         result = self.arm.step(q, self._p_arm, self._rotation_arm, self.dt_s)
@@ -284,11 +298,12 @@ class OnboardLoop:
             raise ConfigError(
                 "generator", None, "step() needs an on-board generator; use sense() and act()"
             )
-        self.sense(sample, q)
+        self._accept(sample)  # no telemetry: nobody is on the other side of a link
         return self.act(t_s, q, None, emergency_stop)
 
-    def _onboard_command(self, t_s: float) -> tuple[SentCommand, bool]:
-        """The on-board generator's command: held while the measurement is stale."""
+    def _aim_onboard(self, t_s: float) -> bool:
+        """Move the on-board generator's command toward its target (rate-limited); it is
+        held while the measurement is stale (returns True then)."""
         if self.generator is None:
             raise RuntimeFaultError("no command came up and no generator on board")
         stale = self.guard.stale(t_s)
@@ -308,7 +323,7 @@ class OnboardLoop:
         self._rotation_sent = turn_toward(
             self._rotation_sent, self._target.rotation_target, self.max_turn_rad
         )
-        return SentCommand(t_s, self._p_sent, self._rotation_sent), stale
+        return stale
 
 
 def predictive_force_loop(

@@ -64,6 +64,9 @@ class RunLog:
     a SIGKILL that lands inside that write, a window of some microseconds per flush, can cut
     it short, as Linux stops a killed write between pages: :func:`read_log_csv` then leaves
     out the unterminated last line.)
+    ``complete_rows(rows)`` fills, in place and in bulk, columns that are cheaper to compute
+    for many rows at once (e.g. the force split on the true path) before rows are written
+    or read.
     ``on_flush(log)`` is called after each write to the file (the header's included), e.g.
     to checkpoint a record of the rows written so far; :meth:`close` does not call it.
     Numbers are written with 10 significant digits.
@@ -78,6 +81,7 @@ class RunLog:
         flush_interval_s: float = 0.05,
         on_flush: Callable[[RunLog], None] | None = None,
         clock: Callable[[], float] = time.monotonic,
+        complete_rows: Callable[[np.ndarray], None] | None = None,
     ) -> None:
         self.columns = log_columns(nq)
         self.slots = RowSlots(self.columns)
@@ -88,6 +92,8 @@ class RunLog:
         self._flush_interval_s = flush_interval_s
         self._on_flush = on_flush
         self._clock = clock
+        self._complete_rows = complete_rows
+        self._completed = 0
         self._row_format = "%.10g," + "%s," + ",".join(["%.10g"] * (self._numeric_width - 1))
         # (rows in the file, bytes in the file, chunk being written: (end row, bytes) or
         # None), replaced in one assignment so that an exception (Ctrl-C) at any point of
@@ -131,7 +137,8 @@ class RunLog:
             self._on_flush(self)
 
     def close(self) -> None:
-        """Write what is left and close the file."""
+        """Complete and write what is left, and close the file."""
+        self._complete()
         if self._file is not None:
             self._write_pending()
             self._file.close()
@@ -149,6 +156,7 @@ class RunLog:
                 end = len(self._modes)
                 if end == written:
                     return wrote
+                self._complete()
                 lines = []
                 for row in range(written, end):
                     values = self._data[row]
@@ -171,7 +179,15 @@ class RunLog:
     @property
     def numeric(self) -> np.ndarray:
         """(rows, columns - 1) array of every column but ``mode`` (a view)."""
+        self._complete()
         return self._data[: len(self._modes)]
+
+    def _complete(self) -> None:
+        """Fill the columns computed in bulk (``complete_rows``) of the rows added since."""
+        end = len(self._modes)
+        if self._complete_rows is not None and end > self._completed:
+            self._complete_rows(self._data[self._completed : end])
+            self._completed = end
 
     @property
     def modes(self) -> list[str]:

@@ -45,7 +45,8 @@ from predforce.control.ground import GroundOutput, GroundStation
 from predforce.control.measurement_guard import FAULT_REASONS
 from predforce.control.onboard import OnboardLoop, OnboardOutput
 from predforce.control.supervisor import event_records
-from predforce.metrics import compute_metrics
+from predforce.logschema import log_columns
+from predforce.metrics import compute_metrics, split_forces
 from predforce.robots.arm import Robot
 from predforce.robots.paths import ConstraintPath
 from predforce.run_record import RunRecord
@@ -148,6 +149,9 @@ def simulate(
         setup.robot.nq,
         path=None if record is None else record.log_path,
         on_flush=None if record is None else record.checkpoint,
+        complete_rows=partial(
+            _split_forces, setup.true_path, RowSlots(log_columns(setup.robot.nq))
+        ),
     )
     interrupted: str | None = None
     failure: BaseException | None = None
@@ -236,6 +240,13 @@ def _run_cycles(
         world.advance(dt_s)
 
 
+def _split_forces(path: ConstraintPath, slots: RowSlots, rows: np.ndarray) -> None:
+    """The f_along, f_across columns of ``rows``: the applied force on the true tangent."""
+    split = split_forces(path, rows[:, slots["s"]], rows[:, slots.vector("f")])
+    rows[:, slots["f_along"]] = split.tangential_n
+    rows[:, slots["f_across"]] = split.normal_n
+
+
 def _logged_target(onboard: OnboardLoop, g: GroundOutput, out: OnboardOutput) -> Any:
     """The target of the command source in use: on board or on the ground."""
     return out.target if onboard.generator is not None else g.target
@@ -273,7 +284,6 @@ class _RowPlan(NamedTuple):
     cmd: slice
     meas_reject: int
     stale_hold: int
-    force_split: slice
 
     @classmethod
     def of(cls, slots: RowSlots, nq: int) -> _RowPlan:
@@ -284,7 +294,6 @@ class _RowPlan(NamedTuple):
             "q": ("q0", f"q{nq - 1}"),
             "defl": ("defl_x", "defl_rz"),
             "hybrid": ("switch_state", "sup_event"),
-            "force_split": ("f_along", "f_across"),
         }
         fields: dict[str, Any] = {
             name: slots.vector(name)
@@ -331,7 +340,6 @@ def _fill_row(
     row[plan.cmd] = out.p_cmd
     row[plan.meas_reject] = 0 if rejected is None else _REJECT_CODES[rejected]
     row[plan.stale_hold] = g.stale_hold or out.stale_hold
-    row[plan.force_split] = world.force_split()
 
 
 def _assist_row(row: np.ndarray, plan: _RowPlan, g: GroundOutput) -> None:

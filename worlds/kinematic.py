@@ -92,13 +92,6 @@ class KinematicWorld:
             tool.rotation @ (state.rotation @ self.grasp_rotation).T
         )
 
-    def force_split(self) -> tuple[float, float]:
-        """(the force along the true tangent at the point [N], the size of the rest [N])."""
-        tangent = self.plant.path.tangent(self.state.s_m)
-        along = float(self.force_n @ tangent)
-        across = self.force_n - along * tangent
-        return along, float(np.sqrt(across @ across))
-
     def advance(self, dt_s: float) -> None:
         """The plant moves under the cycle's force and torque."""
         self.plant.step(self.force_n, self.torque_n_m, dt_s)
