@@ -18,7 +18,8 @@ from collections.abc import Callable
 import numpy as np
 
 from predforce.scenario import load_scenario
-from predforce.simulation import CycleState, simulate
+from predforce.simulation import simulate
+from predforce.viz.cycle_state import CycleState
 from predforce.viz.live import LiveSession
 
 

@@ -22,7 +22,8 @@ import psutil
 import pytest
 
 from predforce.scenario import load_scenario
-from predforce.simulation import CycleState, simulate
+from predforce.simulation import simulate
+from predforce.viz.cycle_state import CycleState
 from predforce.viz.overlay import (
     MARK_COLOURS,
     MARK_RADIUS,

@@ -3,7 +3,7 @@
 Everything is drawn under the node ``predforce``, shifted so that the camera (which
 orbits the origin) looks at the work. :meth:`Scene.draw` sends the static parts to a
 live visualizer; :meth:`Scene.update` poses the moving parts from one
-:class:`~predforce.simulation.CycleState`, on a live visualizer or on a frame of a
+:class:`~predforce.viz.cycle_state.CycleState`, on a live visualizer or on a frame of a
 ``meshcat.animation.Animation`` (the same node paths, see :func:`shapes.set_pose`).
 
 Colours (Okabe-Ito): force along the true path blue, across it vermillion, the applied
