@@ -73,14 +73,17 @@ class MeasurementGuard:
         """Rejections by reason."""
         self.accepted = 0
         self._last_t_s = -math.inf
-        self._last_point: np.ndarray | None = None
+        self._last_xyz: tuple[float, float, float] | None = None
+        """The last accepted point (plain floats: the jump gate costs no numpy call)."""
+        self._candidate_xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._raw_previous: np.ndarray | None = None
         self._identical = 0
 
     def anchor(self, t_s: float, point: np.ndarray) -> None:
         """Start from a known sample (e.g. the grasp point), so a first outlier is caught."""
         self._last_t_s = float(t_s)
-        self._last_point = np.array(point, dtype=np.float64)
+        x, y, z = np.asarray(point, dtype=np.float64).tolist()
+        self._last_xyz = (x, y, z)
 
     @property
     def faults(self) -> int:
@@ -94,12 +97,11 @@ class MeasurementGuard:
             t_s: the sample's measurement time [s].
             point: the measured Pt (3,) [m].
         """
-        reason, p = self._reason(t_s, point)
+        reason = self._reason(t_s, point)
         if reason is None:
-            assert p is not None  # an accepted sample always comes with its point
             self.accepted += 1
             self._last_t_s = float(t_s)
-            self._last_point = p.copy() if p is point else p
+            self._last_xyz = self._candidate_xyz
         else:
             self.rejected[reason] += 1
         return reason
@@ -109,31 +111,31 @@ class MeasurementGuard:
         ``stale_timeout_s``: nothing fresh has been accepted."""
         return t_s - self._last_t_s > self.stale_timeout_s
 
-    def _reason(self, t_s: float, point: object) -> tuple[str | None, np.ndarray | None]:
+    def _reason(self, t_s: float, point: object) -> str | None:
         if isinstance(t_s, bool) or not isinstance(t_s, (int, float, np.floating)):
-            return "shape", None
+            return "shape"
         if not math.isfinite(t_s):
-            return "non_finite", None
+            return "non_finite"
         if isinstance(point, np.ndarray) and point.dtype == np.float64 and point.shape == (3,):
             p = point
         else:
             try:
                 p = np.asarray(point, dtype=np.float64)
             except (TypeError, ValueError):
-                return "shape", None
+                return "shape"
             if p.shape != (3,):
-                return "shape", None
+                return "shape"
         x, y, z = p.tolist()
         r2 = x * x + y * y + z * z  # plain floats: an overflow is inf, not a warning
         if not math.isfinite(r2):
             finite = math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
-            return ("out_of_range" if finite else "non_finite"), None
+            return "out_of_range" if finite else "non_finite"
         if r2 > MAX_RANGE_M * MAX_RANGE_M:
-            return "out_of_range", None
+            return "out_of_range"
         if t_s < self._last_t_s:
-            return "time_backwards", None
+            return "time_backwards"
         if t_s == self._last_t_s:
-            return "duplicate", None
+            return "duplicate"
         if self.frozen_after:
             if self._raw_previous is not None and np.array_equal(p, self._raw_previous):
                 self._identical += 1
@@ -141,11 +143,12 @@ class MeasurementGuard:
                 self._identical = 0
                 self._raw_previous = p.copy()
             if self._identical >= self.frozen_after:
-                return "frozen", None
-        last = self._last_point
+                return "frozen"
+        last = self._last_xyz
         if last is not None:
             gate = self.gate_m + self.max_point_speed_m_per_s * (t_s - self._last_t_s)
-            d = p - last
-            if d @ d > gate * gate:
-                return "jump", None
-        return None, p
+            dx, dy, dz = x - last[0], y - last[1], z - last[2]
+            if dx * dx + dy * dy + dz * dz > gate * gate:
+                return "jump"
+        self._candidate_xyz = (x, y, z)
+        return None

@@ -201,11 +201,40 @@ class SafetySupervisor:
         self._last_new_s = 0.0
         self._invalid_since_s: float | None = None
         self._recovering: np.ndarray | None = None
+        self._any_recovering = False  # self._recovering.any(), kept so the cycle skips it
+        margin_rad = limits.joint_margin_rad
+        self._inner_min = (self.q_min + margin_rad).tolist()
+        self._inner_max = (self.q_max - margin_rad).tolist()
 
     def measurement_fresh(self, t_s: float, t_meas_s: float) -> bool:
         """Whether a Pt stamped ``t_meas_s`` seen at ``t_s`` keeps the stream fresh: it is
         new, or the last new one is no older than ``stale_timeout_s`` (no state change)."""
         return t_meas_s > self._last_t_meas or t_s - self._last_new_s <= self.limits.stale_timeout_s
+
+    def _clear(self, q: np.ndarray) -> bool:
+        """Every joint at least the margin inside its limits (plain floats: no numpy call)."""
+        values = q.tolist()
+        inner = zip(self._inner_min, values, self._inner_max, strict=True)
+        return all(lo <= v <= hi for lo, v, hi in inner)
+
+    def _check_margin(self, q: np.ndarray, found: dict[str, str]) -> None:
+        """The joint-margin condition, with the exemption of joints that started outside."""
+        margin = np.minimum(q - self.q_min, self.q_max - q)
+        # A joint outside its limits at the start is being brought back by the QP: it is
+        # exempt until it is clear of the margin.
+        if self._recovering is None:
+            self._recovering = margin <= 0.0
+            self._any_recovering = bool(self._recovering.any())
+        if margin.min() < self.limits.joint_margin_rad:  # the rare case: find the joint
+            self._recovering &= margin < self.limits.joint_margin_rad
+            self._any_recovering = bool(self._recovering.any())
+            close = np.flatnonzero((margin < self.limits.joint_margin_rad) & ~self._recovering)
+            if close.size:
+                joint = int(close[np.argmin(margin[close])])
+                found["joint_margin"] = f"joint {joint} {margin[joint]:.3f} rad from its limit"
+        elif self._any_recovering:
+            self._recovering[:] = False
+            self._any_recovering = False
 
     def _conditions(self, inp: SupervisorInput) -> dict[str, str]:
         lim = self.limits
@@ -216,19 +245,10 @@ class SafetySupervisor:
             found["force_limit"] = f"|F| = {force:.1f} N > {lim.force_limit_n:g} N"
         if torque > lim.torque_limit_n_m:
             found["torque_limit"] = f"|tau| = {torque:.2f} N m > {lim.torque_limit_n_m:g} N m"
-        margin = np.minimum(inp.q - self.q_min, self.q_max - inp.q)
-        # A joint outside its limits at the start is being brought back by the QP: it is
-        # exempt until it is clear of the margin.
-        if self._recovering is None:
-            self._recovering = margin <= 0.0
-        if margin.min() < lim.joint_margin_rad:  # the rare case: find the joint
-            self._recovering &= margin < lim.joint_margin_rad
-            close = np.flatnonzero((margin < lim.joint_margin_rad) & ~self._recovering)
-            if close.size:
-                joint = int(close[np.argmin(margin[close])])
-                found["joint_margin"] = f"joint {joint} {margin[joint]:.3f} rad from its limit"
-        elif self._recovering.any():
-            self._recovering[:] = False
+        if self._recovering is not None and not self._any_recovering and self._clear(inp.q):
+            pass  # the common case: every joint clear of its margin, nobody recovering
+        else:
+            self._check_margin(inp.q, found)
         if not inp.qp_ok:
             found["qp_failure"] = "joint-velocity QP failed"
         if inp.automated and not inp.tangent_valid:

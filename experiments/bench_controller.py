@@ -683,9 +683,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("\n".join(rows))
     print()
     print(
-        "predforce: estimator + rule + rate limit + ArmController.step (kinematics, QP build, "
-        "solve) + integrate. pink: solve_ik + integrate_inplace (integrate + FK). pink+osqp "
-        "uses qpsolvers' defaults; sim cycles/s is full simulate() (plant, logging included)."
+        "predforce: the public OnboardLoop.step (measurement guard, point filter, tangent "
+        "estimator, rule, rate limits, supervisor, kinematics, QP build and solve) + integrate. "
+        "pink: solve_ik + integrate_inplace (integrate + FK). pink+osqp uses qpsolvers' "
+        "defaults; sim cycles/s is full simulate() (plant, link, ground station, logging)."
     )
     print()
     if pink_rows:
