@@ -89,6 +89,17 @@ def test_predforce_plot_writes_the_png(
     assert f"wrote {out}" in capsys.readouterr().out
 
 
+def test_a_run_that_never_moved_is_plotted_too(tmp_path: Path) -> None:
+    """Friction above the target force: no working window, so no normal-force ratio."""
+    folder = tmp_path / "stalled"
+    stalled = load_scenario("hinge-panel").with_overrides(friction_n=12.0, duration_s=0.6)
+    assert simulate(stalled, out_dir=folder).metrics["normal_force_ratio"] is None
+    assert main(["plot", str(folder)]) == 0
+    assert (
+        "normal-force ratio n/a" in run_report_figure(read_run_folder(folder))._suptitle.get_text()
+    )
+
+
 # ----------------------------------------------------------------------------- compare
 
 

@@ -148,9 +148,10 @@ def report_title(run: RunFolder) -> str:
     metrics = run.metrics
     if "normal_force_ratio" in metrics:
         done = "completed" if metrics.get("completed") else "not completed"
+        ratio = metrics["normal_force_ratio"]  # None: the run never reached its working window
         title += (
             f" | {done}, progress {100 * float(metrics.get('progress') or 0):.0f} %,"
-            f" normal-force ratio {float(metrics['normal_force_ratio']):.3g},"
+            f" normal-force ratio {'n/a' if ratio is None else f'{float(ratio):.3g}'},"
             f" peak {float(metrics.get('peak_force_n') or 0):.3g} N"
         )
     return title
