@@ -54,7 +54,9 @@ HEAD_BLOCKS = (
     ColumnBlock("time", ("t",), "s", "simulated time of the cycle, k dt_s"),
     ColumnBlock("mode", ("mode",), "", "the command source in use (text)"),
     ColumnBlock("arc_length", ("s",), "m", "the mechanism's true arc length from the start"),
-    ColumnBlock("point_of_action", _xyz("pt"), "m", "Pt, the point of action"),
+    ColumnBlock(
+        "point_of_action", _xyz("pt"), "m", "Pt as the controller measured it (guarded, filtered)"
+    ),
     ColumnBlock("command", _xyz("pc"), "m", "Pc, where the arm's tool is"),
     ColumnBlock("target", _xyz("pd"), "m", "Pd, the command source's target"),
     ColumnBlock("force", _xyz("f", ""), "N", "the applied force F = fp (Pc - Pt)"),
@@ -102,9 +104,7 @@ def tail_blocks() -> tuple[ColumnBlock, ...]:
         ),
         ColumnBlock("handover", ("handover",), "", "weight of the incoming source (1: none)"),
         ColumnBlock("sup_action", ("sup_action",), "", "the supervisor's action", ACTION_LABELS),
-        ColumnBlock(
-            "sup_event", ("sup_event",), "", "the supervisor trigger begun", EVENT_LABELS
-        ),
+        ColumnBlock("sup_event", ("sup_event",), "", "the supervisor trigger begun", EVENT_LABELS),
         ColumnBlock("arm_command", _xyz("cmd"), "m", "the arm's command after the rate limit"),
         ColumnBlock(
             "meas_reject", ("meas_reject",), "", "why the guard rejected the sample", REJECT_LABELS

@@ -316,13 +316,14 @@ def _fill_row(
     out: OnboardOutput,
     rejected: str | None,
 ) -> None:
-    """One log row: the world's truth (s, Pt), the arm, the command source's target, the
-    applied force, the supervisor, and the ground's view."""
+    """One log row: the mechanism's true arc length s, the point of action as the on-board
+    controller measured it (guarded and filtered: docs/method.md 5.5), the arm, the command
+    source's target, the applied force, the supervisor, and the ground's view."""
     state = world.state
     target = _logged_target(onboard, g, out)
     row[plan.t] = t_s
     row[plan.s] = state.s_m
-    row[plan.pt] = state.point
+    row[plan.pt] = onboard.measured.p_act
     row[plan.pc] = world.p_tool
     row[plan.pd] = target.p_target
     row[plan.f] = world.force_n

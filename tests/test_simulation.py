@@ -254,15 +254,19 @@ def test_force_accommodation_turns_across_the_hinge(force_accommodation_run: Run
 def test_force_is_stiffness_times_offset(physics_runs: dict[str, RunResult], name: str) -> None:
     result = physics_runs[name]
     rows = _rows(result)
-    expected = result.scenario.stiffness_n_per_m * (rows["pc"] - rows["pt"])
-    np.testing.assert_allclose(rows["f"], expected, rtol=1e-12, atol=1e-12)
+    p_true = result.true_path.points(rows["s"])  # the plant's point (s is the truth)
+    expected = result.scenario.stiffness_n_per_m * (rows["pc"] - p_true)
+    np.testing.assert_allclose(rows["f"], expected, rtol=1e-12, atol=1e-9)
 
 
 @pytest.mark.parametrize("name", PHYSICS_RUNS)
 def test_point_of_action_lies_on_true_path(physics_runs: dict[str, RunResult], name: str) -> None:
     result = physics_runs[name]
     rows = _rows(result)
-    np.testing.assert_allclose(result.true_path.points(rows["s"]), rows["pt"], rtol=0, atol=1e-9)
+    # pt is the measured point: on the path to rounding without noise, within it with noise
+    tolerance_m = 1e-9 + 4.0 * result.scenario.measurement_noise_m
+    off_path = np.linalg.norm(result.true_path.points(rows["s"]) - rows["pt"], axis=1)
+    assert off_path.max() <= tolerance_m
     assert np.all(rows["s"] >= 0.0)
     assert np.all(rows["s"] <= result.true_path.length_m + 1e-12)
 
@@ -345,9 +349,16 @@ def test_same_seed_gives_identical_log_other_seed_differs(noisy_scenario: Scenar
 
 
 def test_noise_is_measurement_only(noisy_run: RunResult) -> None:
-    """Noise enters the measurement, not the plant: the logged Pt stays on the path."""
+    """Noise enters the measurement, not the plant: the force comes from the true point on
+    the path, and the logged (measured, filtered) Pt is off the path by less than the raw
+    noise but not by nothing."""
     rows = _rows(noisy_run)
-    np.testing.assert_allclose(noisy_run.true_path.points(rows["s"]), rows["pt"], rtol=0, atol=1e-9)
+    p_true = noisy_run.true_path.points(rows["s"])
+    fp = noisy_run.scenario.stiffness_n_per_m
+    np.testing.assert_allclose(rows["f"], fp * (rows["pc"] - p_true), rtol=1e-12, atol=1e-9)
+    off_path = rows["pt"] - p_true
+    rms_per_axis_m = float(np.sqrt(np.mean(off_path**2)))
+    assert 0.05 * NOISE_M < rms_per_axis_m < NOISE_M  # the alpha-beta filter smooths it
 
 
 # ----------------------------------------------------------------------------- robots
