@@ -38,6 +38,7 @@ FAULT_REASONS = ("shape", "non_finite", "time_backwards", "jump", "frozen", "out
 """Rejections that are faults of the stream (``duplicate`` is only a sample not new)."""
 MAX_RANGE_M = 1e6
 """Farthest plausible point from the world origin [m] (the path coordinates' bound)."""
+_F64 = np.dtype(np.float64)
 
 
 class MeasurementGuard:
@@ -112,11 +113,13 @@ class MeasurementGuard:
         return t_s - self._last_t_s > self.stale_timeout_s
 
     def _reason(self, t_s: float, point: object) -> str | None:
-        if isinstance(t_s, bool) or not isinstance(t_s, (int, float, np.floating)):
+        if type(t_s) is not float and (
+            isinstance(t_s, bool) or not isinstance(t_s, (int, float, np.floating))
+        ):
             return "shape"
         if not math.isfinite(t_s):
             return "non_finite"
-        if isinstance(point, np.ndarray) and point.dtype == np.float64 and point.shape == (3,):
+        if type(point) is np.ndarray and point.dtype is _F64 and point.shape == (3,):
             p = point
         else:
             try:

@@ -49,6 +49,7 @@ from predforce.control.tangent import make_estimator
 from predforce.errors import ConfigError, RuntimeFaultError, check_unit_vector, check_vector
 from predforce.robots.arm import Robot
 
+_F64 = np.dtype(np.float64)
 DEFAULT_GATE_M = 0.005
 """The guard's jump tolerance at zero elapsed time without noise [m]."""
 GATE_NOISE_SIGMAS = 8.5
@@ -206,7 +207,8 @@ class OnboardLoop:
         """Guard and filter the sample; None when accepted, else the guard's reason."""
         if not self._ready:
             raise RuntimeFaultError("OnboardLoop: call reset(q) before the first cycle")
-        self._force, self._torque = sample.force_n, sample.torque_n_m
+        self._force = _wrench_part("sample.force_n", sample.force_n)
+        self._torque = _wrench_part("sample.torque_n_m", sample.torque_n_m)
         rejected = self.guard.check(sample.t_s, sample.p_act)
         if rejected is None:
             p_meas = self.point_filter.update(sample.p_act)
@@ -324,6 +326,20 @@ class OnboardLoop:
             self._rotation_sent, self._target.rotation_target, self.max_turn_rad
         )
         return stale
+
+
+def _wrench_part(name: str, value: object) -> np.ndarray:
+    """A force or torque reading as a float (3,) array; NaN is let through (the supervisor
+    relaxes on it), a wrong shape or type is a ConfigError naming the field."""
+    if type(value) is np.ndarray and value.dtype is _F64 and value.shape == (3,):
+        return value
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ConfigError(name, value, "must be a 3-vector of numbers") from None
+    if array.shape != (3,):
+        raise ConfigError(name, value, f"must have shape (3,), got {array.shape}")
+    return array
 
 
 def predictive_force_loop(

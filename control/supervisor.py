@@ -239,12 +239,18 @@ class SafetySupervisor:
     def _conditions(self, inp: SupervisorInput) -> dict[str, str]:
         lim = self.limits
         found: dict[str, str] = {}
-        force = math.sqrt(inp.force_n @ inp.force_n)
-        torque = math.sqrt(inp.torque_n_m @ inp.torque_n_m)
+        fx, fy, fz = inp.force_n.tolist()  # plain floats: cheaper than numpy on 3 numbers
+        tx, ty, tz = inp.torque_n_m.tolist()
+        force = math.sqrt(fx * fx + fy * fy + fz * fz)
+        torque = math.sqrt(tx * tx + ty * ty + tz * tz)
         if force > lim.force_limit_n:
             found["force_limit"] = f"|F| = {force:.1f} N > {lim.force_limit_n:g} N"
+        elif not force <= lim.force_limit_n:  # NaN: a sensor that cannot be trusted
+            found["force_limit"] = "the force reading is not finite"
         if torque > lim.torque_limit_n_m:
             found["torque_limit"] = f"|tau| = {torque:.2f} N m > {lim.torque_limit_n_m:g} N m"
+        elif not torque <= lim.torque_limit_n_m:
+            found["torque_limit"] = "the torque reading is not finite"
         if self._recovering is not None and not self._any_recovering and self._clear(inp.q):
             pass  # the common case: every joint clear of its margin, nobody recovering
         else:
@@ -285,9 +291,11 @@ class SafetySupervisor:
                 self._relaxing = True
         if self._relaxing:
             lim = self.limits
-            self._relaxing = (
-                float(np.linalg.norm(inp.force_n)) > lim.release_ratio * lim.force_limit_n
-                or float(np.linalg.norm(inp.torque_n_m)) > lim.release_ratio * lim.torque_limit_n_m
+            force = float(np.linalg.norm(inp.force_n))
+            torque = float(np.linalg.norm(inp.torque_n_m))
+            self._relaxing = not (  # a NaN reading keeps it relaxing
+                force <= lim.release_ratio * lim.force_limit_n
+                and torque <= lim.release_ratio * lim.torque_limit_n_m
             )
         if self._stopped is not None:
             self.action = Action.STOP

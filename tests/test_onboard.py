@@ -150,3 +150,20 @@ def test_the_split_cycle_echoes_the_command_and_follows_the_uplink() -> None:
         loop.step(0.002, ROBOT.q_home, _sample(0.002, grasp.translation))
     with pytest.raises(RuntimeFaultError, match="no command"):
         loop.act(0.002, ROBOT.q_home, None)
+
+
+def test_a_force_reading_that_is_not_finite_relaxes_and_a_bad_shape_is_named() -> None:
+    """A NaN force cannot be trusted: the supervisor relaxes (zero force is the safe side)
+    and keeps relaxing while the reading stays NaN; a reading of the wrong shape is a
+    ConfigError naming the field."""
+    loop = _loop()
+    grasp = ROBOT.tool_pose(ROBOT.q_home).translation
+    for k in range(10):
+        loop.step(k * DT_S, ROBOT.q_home, _sample(k * DT_S, grasp))
+    nan_force = np.array([np.nan, 0.0, 0.0])
+    for k in range(10, 15):
+        out = loop.step(k * DT_S, ROBOT.q_home, _sample(k * DT_S, grasp, nan_force))
+        assert out.action == Action.RELAX
+        assert np.all(np.isfinite(out.v)) and np.all(np.isfinite(out.p_cmd))
+    with pytest.raises(ConfigError, match=r"sample\.force_n"):
+        loop.step(0.015, ROBOT.q_home, _sample(0.015, grasp, np.zeros(2)))
