@@ -39,6 +39,11 @@ FAULT_REASONS = ("shape", "non_finite", "time_backwards", "jump", "frozen", "out
 MAX_RANGE_M = 1e6
 """Farthest plausible point from the world origin [m] (the path coordinates' bound)."""
 _F64 = np.dtype(np.float64)
+GATE_NOISE_SIGMAS = 8.5
+"""Jump gate allowance per noise sigma: the difference of two noisy samples has sigma
+sqrt(2) per axis, so 8.5 sigmas are 6 of its sigmas (chi with 3 degrees of freedom)."""
+FROZEN_AFTER_SAMPLES = 10
+"""A noisy sensor repeating a bit-identical point this many times is taken as frozen."""
 
 
 class MeasurementGuard:
@@ -79,6 +84,25 @@ class MeasurementGuard:
         self._candidate_xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._raw_previous: np.ndarray | None = None
         self._identical = 0
+
+    @classmethod
+    def for_sensor(
+        cls,
+        noise_m: float,
+        gate_m: float = 0.005,
+        max_point_speed_m_per_s: float = 0.5,
+        stale_timeout_s: float = 0.05,
+    ) -> MeasurementGuard:
+        """The guard of a sensor whose noise (sigma per axis) is ``noise_m``: the jump gate
+        widens by ``GATE_NOISE_SIGMAS`` sigmas, and a noisy stream that repeats a point
+        bit for bit ``FROZEN_AFTER_SAMPLES`` times is frozen (a noise-free one may repeat)."""
+        noise = check_number("noise_m", noise_m)
+        return cls(
+            max_point_speed_m_per_s=max_point_speed_m_per_s,
+            gate_m=check_number("gate_m", gate_m, positive=True) + GATE_NOISE_SIGMAS * noise,
+            stale_timeout_s=stale_timeout_s,
+            frozen_after=FROZEN_AFTER_SAMPLES if noise > 0 else 0,
+        )
 
     def anchor(self, t_s: float, point: np.ndarray) -> None:
         """Start from a known sample (e.g. the grasp point), so a first outlier is caught."""

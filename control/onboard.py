@@ -50,13 +50,6 @@ from predforce.errors import ConfigError, RuntimeFaultError, check_unit_vector, 
 from predforce.robots.arm import Robot
 
 _F64 = np.dtype(np.float64)
-DEFAULT_GATE_M = 0.005
-"""The guard's jump tolerance at zero elapsed time without noise [m]."""
-GATE_NOISE_SIGMAS = 8.5
-"""Jump gate allowance per noise sigma: the difference of two noisy samples has sigma
-sqrt(2) per axis, so 8.5 sigmas are 6 of its sigmas (chi with 3 degrees of freedom)."""
-FROZEN_AFTER_SAMPLES = 10
-"""A noisy sensor repeating a bit-identical point this many times is taken as frozen."""
 
 
 class SensorSample(NamedTuple):
@@ -182,6 +175,7 @@ class OnboardLoop:
         self._target = CommandTarget(p_tool, rotation_tool, self.initial_tangent, False)
         self._force, self._torque = np.zeros(3), np.zeros(3)
         self._qp_ok = True
+        self._arm_follows = True  # the arm's command is the on-board source's (no action)
         # The command in force (echoed in telemetry): its stamp, position and orientation.
         self._command_in_force = (-self.dt_s, p_tool.copy(), rotation_tool.copy())
         self.guard.anchor(-self.dt_s, point)
@@ -274,8 +268,18 @@ class OnboardLoop:
                 (self._measured.p_act, self._measured.rotation_act),
                 (p_cmd, rotation_cmd),
             )
-        self._p_arm = step_toward(p_arm, p_goal, self.max_step_m)
-        self._rotation_arm = turn_toward(rotation_arm, rotation_goal, self.max_turn_rad)
+        if command is None and action is Action.NONE and self._arm_follows:
+            # The on-board command moved at most one rate-limit step from the arm's: no
+            # second limit to apply.
+            self._p_arm, self._rotation_arm = p_cmd, rotation_cmd
+        else:
+            self._p_arm = step_toward(p_arm, p_goal, self.max_step_m)
+            self._rotation_arm = turn_toward(rotation_arm, rotation_goal, self.max_turn_rad)
+            self._arm_follows = (
+                command is None
+                and self._rotation_arm is rotation_cmd
+                and bool(np.array_equal(self._p_arm, p_cmd))
+            )
         result = self.arm.step(q, self._p_arm, self._rotation_arm, self.dt_s)
         self._qp_ok = result.success
         if not result.success:
@@ -380,10 +384,8 @@ def predictive_force_loop(
         lead_s=0.0,
         dt_s=dt_s,
     )
-    guard = MeasurementGuard(
-        gate_m=DEFAULT_GATE_M + GATE_NOISE_SIGMAS * noise_m,
-        stale_timeout_s=0.05 if limits is None else limits.stale_timeout_s,
-        frozen_after=FROZEN_AFTER_SAMPLES if noise_m > 0 else 0,
+    guard = MeasurementGuard.for_sensor(
+        noise_m, stale_timeout_s=0.05 if limits is None else limits.stale_timeout_s
     )
     return OnboardLoop(
         ArmController(robot, solver=solver),

@@ -27,7 +27,7 @@ from predforce.control.modes import (
     PredictiveForceGenerator,
 )
 from predforce.control.modes.manual import RateControl
-from predforce.control.onboard import FROZEN_AFTER_SAMPLES, GATE_NOISE_SIGMAS, OnboardLoop
+from predforce.control.onboard import OnboardLoop
 from predforce.control.qp import ArmController, solve_ik
 from predforce.control.rule import RateLimit
 from predforce.control.supervisor import SafetySupervisor, SupervisorLimits, supervisor_limits
@@ -249,11 +249,11 @@ def supervisor_limits_of(scenario: Scenario) -> SupervisorLimits:
 def build_measurement_guard(scenario: Scenario) -> MeasurementGuard:
     """The guard of the sensor samples; its stale timeout is the supervisor profile's (or
     ``stale_timeout_s``)."""
-    return MeasurementGuard(
+    return MeasurementGuard.for_sensor(
+        scenario.measurement_noise_m,
+        gate_m=scenario.measurement_gate_m,
         max_point_speed_m_per_s=scenario.max_point_speed_m_per_s,
-        gate_m=scenario.measurement_gate_m + GATE_NOISE_SIGMAS * scenario.measurement_noise_m,
         stale_timeout_s=supervisor_limits_of(scenario).stale_timeout_s,
-        frozen_after=FROZEN_AFTER_SAMPLES if scenario.measurement_noise_m > 0 else 0,
     )
 
 

@@ -143,6 +143,31 @@ def block_of(name: str) -> ColumnBlock:
     raise KeyError(name)
 
 
+class RowSlots:
+    """Where each numeric column sits in a log row (every column but ``mode``), by name, so
+    that writers and readers never count offsets."""
+
+    def __init__(self, columns: tuple[str, ...]) -> None:
+        numeric = [name for name in columns if name != "mode"]
+        self._index = {name: i for i, name in enumerate(numeric)}
+
+    def __getitem__(self, name: str) -> int:
+        """The row index of column ``name``."""
+        return self._index[name]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._index
+
+    def span(self, first: str, last: str) -> slice:
+        """The row slice from column ``first`` to column ``last``, both included."""
+        return slice(self._index[first], self._index[last] + 1)
+
+    def vector(self, prefix: str) -> slice:
+        """The slice of the 3-vector ``prefix_x, prefix_y, prefix_z`` (``f``: fx, fy, fz)."""
+        sep = "" if prefix == "f" else "_"
+        return self.span(f"{prefix}{sep}x", f"{prefix}{sep}z")
+
+
 class LogTable:
     """The numeric columns of a log (every column but ``mode``), read by name.
 
@@ -157,7 +182,7 @@ class LogTable:
             raise ValueError(f"{numeric.shape} values for {len(names)} numeric columns")
         self.columns = tuple(columns)
         self.numeric = numeric
-        self._index = {name: i for i, name in enumerate(names)}
+        self.slots = RowSlots(self.columns)
         self.nq = sum(1 for name in names if name[0] == "q" and name[1:].isdigit())
 
     def __len__(self) -> int:
@@ -165,24 +190,21 @@ class LogTable:
 
     def __getitem__(self, name: str) -> np.ndarray:
         """One column."""
-        return self.numeric[:, self._index[name]]
+        return self.numeric[:, self.slots[name]]
 
     def __contains__(self, name: object) -> bool:
-        return name in self._index
+        return name in self.slots
 
     def block(self, name: str) -> np.ndarray:
         """The columns of block ``name`` (rows x columns); ``joints`` for q0..q{n-1}."""
-        names = (
-            tuple(f"q{i}" for i in range(self.nq)) if name == "joints" else block_of(name).columns
-        )
-        first, last = self._index[names[0]], self._index[names[-1]]
-        return self.numeric[:, first : last + 1]
+        if name == "joints":
+            return self.numeric[:, self.slots.span("q0", f"q{self.nq - 1}")]
+        names = block_of(name).columns
+        return self.numeric[:, self.slots.span(names[0], names[-1])]
 
     def vector(self, prefix: str) -> np.ndarray:
         """The 3-vector columns ``prefix_x..prefix_z`` (``f``: fx..fz) as rows x 3."""
-        sep = "" if prefix == "f" else "_"
-        first = self._index[f"{prefix}{sep}x"]
-        return self.numeric[:, first : first + 3]
+        return self.numeric[:, self.slots.vector(prefix)]
 
     @property
     def joints(self) -> np.ndarray:

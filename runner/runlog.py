@@ -11,7 +11,7 @@ from typing import BinaryIO
 
 import numpy as np
 
-from predforce.logschema import HEAD_BLOCKS, TAIL_BLOCKS, LogTable, log_columns
+from predforce.logschema import HEAD_BLOCKS, TAIL_BLOCKS, LogTable, RowSlots, log_columns
 
 BASE_COLUMNS = tuple(name for block in HEAD_BLOCKS for name in block.columns)
 """The contract's columns before the joints (docs/method.md 5.2); the schema is in
@@ -24,28 +24,6 @@ ASSIST_COLUMNS = tuple(
     name for block in TAIL_BLOCKS if block.name in _ASSIST_BLOCKS for name in block.columns
 )
 """The assist's columns: what the ground station knew and showed."""
-
-
-class RowSlots:
-    """Where each numeric column sits in a log row (every column but ``mode``), by name, so
-    that writers and readers never count offsets."""
-
-    def __init__(self, columns: tuple[str, ...]) -> None:
-        numeric = [name for name in columns if name != "mode"]
-        self._index = {name: i for i, name in enumerate(numeric)}
-
-    def __getitem__(self, name: str) -> int:
-        """The row index of column ``name``."""
-        return self._index[name]
-
-    def span(self, first: str, last: str) -> slice:
-        """The row slice from column ``first`` to column ``last``, both included."""
-        return slice(self._index[first], self._index[last] + 1)
-
-    def vector(self, prefix: str) -> slice:
-        """The slice of the 3-vector ``prefix_x, prefix_y, prefix_z`` (``f``: fx, fy, fz)."""
-        sep = "" if prefix == "f" else "_"
-        return self.span(f"{prefix}{sep}x", f"{prefix}{sep}z")
 
 
 TIME_CHECK_EVERY = 32
