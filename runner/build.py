@@ -52,6 +52,7 @@ from predforce.worlds.scripted_operator import HybridOperator
 from predforce.worlds.sensor import PointSensor
 from predforce.worlds.start_configs import outside_limits_start, singular_start
 from predforce.worlds.truss import TrussPlant
+from predforce.worlds.world import World
 
 REACH_CHECK_SAMPLES = 9
 REACH_CHECK_SPACING_M = 0.02
@@ -383,14 +384,31 @@ def build_source(scenario: Scenario, source: InputSource | None) -> InputSource 
     return source
 
 
-def build_world(scenario: Scenario, setup: RunSetup) -> KinematicWorld:
-    """The kinematic world: the arm at its start, the truss plant, the seeded sensor."""
-    sensor = PointSensor(
+def build_point_sensor(scenario: Scenario) -> PointSensor:
+    """The seeded point-of-action sensor (noise and faults) of every world."""
+    return PointSensor(
         scenario.measurement_noise_m,
         scenario.faults,
         np.random.default_rng(scenario.seed),
         np.random.default_rng([scenario.seed, 3]),
     )
+
+
+def build_world(scenario: Scenario, setup: RunSetup) -> World:
+    """The scenario's world (``world``): the kinematic one, or the MuJoCo one
+    (:func:`predforce.mujoco_build.build_mujoco_world`)."""
+    if scenario.world == "mujoco":
+        from predforce.mujoco_build import build_mujoco_world
+
+        return build_mujoco_world(scenario, setup)
+    if scenario.world != "kinematic":
+        raise ConfigError("world", scenario.world, "valid values: kinematic, mujoco")
+    return build_kinematic_world(scenario, setup)
+
+
+def build_kinematic_world(scenario: Scenario, setup: RunSetup) -> KinematicWorld:
+    """The kinematic world: the arm at its start, the truss plant, the seeded sensor."""
+    sensor = build_point_sensor(scenario)
     return KinematicWorld(
         setup.robot,
         build_plant(scenario, setup.true_path),

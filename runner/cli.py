@@ -31,6 +31,7 @@ from predforce.scenario import (
     OPERATORS,
     PLACEMENTS,
     SOLVERS,
+    WORLDS,
     Scenario,
     builtin_scenario_names,
     load_scenario,
@@ -53,6 +54,7 @@ OVERRIDE_OPTIONS: dict[str, str] = {
     "device_rotation_deg": "--device-rotation-deg",
     "delay_compensation": "--delay-compensation",
     "generator_placement": "--placement",
+    "world": "--world",
 }
 
 
@@ -173,6 +175,14 @@ def _parser() -> argparse.ArgumentParser:
         "--placement",
         choices=PLACEMENTS,
         help=f"where the automatic generator runs {_field_default('generator_placement')}",
+    )
+    run.add_argument(
+        "--world",
+        choices=WORLDS,
+        help=(
+            "the simulated world: kinematic, or mujoco (a dynamic arm with a wrist force"
+            f" sensor; the extra 'mujoco') {_field_default('world')}"
+        ),
     )
     run.add_argument(
         "--set",
@@ -338,6 +348,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if args.delay_compensation is None
         else args.delay_compensation == "on",
         generator_placement=args.placement,
+        world=args.world,
     )
     scenario = _with_settings(scenario, args.settings, args)
     _check_solver(scenario.solver, "--solver" if args.solver is not None else "solver")

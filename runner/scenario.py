@@ -21,6 +21,7 @@ from predforce.errors import ConfigError, check_in_range
 from predforce.robots.arm import ROBOT_NAMES, arm_spec, load_robot
 from predforce.robots.paths import path_from_spec
 from predforce.worlds.model_error import perturb_path_spec
+from predforce.worlds.mujoco.arm_control import ARM_CONTROLS
 
 MODES = ("auto", "model-based", "force-accommodation", "manual", "hybrid")
 OPERATORS = ("assisted", "unassisted", "gamepad", "keyboard", "spacemouse")
@@ -30,6 +31,7 @@ SUPERVISOR_PROFILES = ("lab-arm", "space-truss")
 SOLVERS = ("osqp", "daqp", "quadprog")
 START_CONFIGURATIONS = ("ik", "singular", "outside-limits")
 FREEZE_KINDS = ("stamp", "value")
+WORLDS = ("kinematic", "mujoco")
 DEFAULT_SCENARIO = "hinge-panel"
 
 
@@ -93,6 +95,28 @@ class Faults:
         if self.freeze_at_s is None or t_s < self.freeze_at_s:
             return False
         return self.freeze_for_s is None or t_s < self.freeze_at_s + self.freeze_for_s
+
+
+@dataclass(frozen=True)
+class MujocoOptions:
+    """How the MuJoCo world (``world: mujoco``) simulates the arm and its sensors.
+
+    Attributes:
+        arm_control: the arm's low-level control, ``impedance`` (torque-controlled arm) or
+            ``admittance`` (velocity-controlled arm); None: the robot's default (impedance
+            for the Panda, admittance for the others).
+        substeps: physics steps per control cycle (the physics step is ``dt_s / substeps``).
+        grasp_time_constant_s: time constant of the grasp weld (MuJoCo ``solref``) [s]:
+            the softer the grasp, the longer.
+        force_noise_n: standard deviation of the wrist sensor's force noise per axis [N].
+        force_bias_n: the wrist sensor's constant force bias, in its own frame [N].
+    """
+
+    arm_control: str | None = None
+    substeps: int = 2
+    grasp_time_constant_s: float = 0.01
+    force_noise_n: float = 0.0
+    force_bias_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -166,6 +190,11 @@ class Scenario:
     """Measurement guard: jump tolerance of Pt between cycles, plus 8.5 noise sigmas [m]."""
     max_point_speed_m_per_s: float = 0.5
     """Measurement guard: fastest plausible speed of the point of action [m/s]."""
+    world: str = "kinematic"
+    """The simulated world: ``kinematic`` (an ideal arm, the grasp spring, the truss plant)
+    or ``mujoco`` (a dynamic arm in MuJoCo with a wrist force sensor: docs/method.md 5.5)."""
+    mujoco: MujocoOptions = field(default_factory=MujocoOptions)
+    """The MuJoCo world's options (ignored by the kinematic world)."""
 
     def with_overrides(self, **overrides: Any) -> Scenario:
         """A copy with some fields replaced (``None`` values are ignored), re-validated."""
@@ -293,6 +322,36 @@ def _faults(value: Any) -> Faults:
     return faults
 
 
+def _mujoco_options(value: Any) -> MujocoOptions:
+    """The ``mujoco`` mapping, each key checked."""
+    if not isinstance(value, Mapping):
+        raise ConfigError("mujoco", value, "must be a mapping")
+    known = set(MujocoOptions.__dataclass_fields__)
+    for key in value:
+        if key not in known:
+            raise ConfigError(f"mujoco.{key}", value[key], f"unknown key; valid: {sorted(known)}")
+    kwargs: dict[str, Any] = {}
+    if value.get("arm_control") is not None:
+        kwargs["arm_control"] = _choice(value["arm_control"], "mujoco.arm_control", ARM_CONTROLS)
+    if "substeps" in value:
+        substeps = value["substeps"]
+        if isinstance(substeps, bool) or not isinstance(substeps, int) or not 1 <= substeps <= 100:
+            raise ConfigError("mujoco.substeps", substeps, "must be an integer from 1 to 100")
+        kwargs["substeps"] = substeps
+    if "grasp_time_constant_s" in value:
+        kwargs["grasp_time_constant_s"] = check_in_range(
+            "mujoco.grasp_time_constant_s", value["grasp_time_constant_s"], 0.0, 10.0,
+            lo_exclusive=True,
+        )  # fmt: skip
+    if "force_noise_n" in value:
+        kwargs["force_noise_n"] = check_in_range(
+            "mujoco.force_noise_n", value["force_noise_n"], 0.0, 1e3
+        )
+    if "force_bias_n" in value:
+        kwargs["force_bias_n"] = _vector3(value["force_bias_n"], "mujoco.force_bias_n")
+    return MujocoOptions(**kwargs)
+
+
 def _robot_field(value: Any) -> str | dict[str, Any]:
     """The ``robot`` field: a string (preset, example-robot-data name or .urdf path) as
     given, or the mapping form as plain data. Any arm but a preset is built here, once, so a
@@ -320,6 +379,11 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     if "faults" in data:
         faults = data["faults"]
         kwargs["faults"] = faults if isinstance(faults, Faults) else _faults(faults)
+    if "mujoco" in data:
+        options = data["mujoco"]
+        kwargs["mujoco"] = (
+            options if isinstance(options, MujocoOptions) else _mujoco_options(options)
+        )
     if kwargs.get("dt_s", 0.001) > kwargs.get("duration_s", 20.0):
         raise ConfigError("dt_s", kwargs.get("dt_s"), "must not exceed duration_s")
     _check_estimator(kwargs)
@@ -381,6 +445,7 @@ def _choices_of(data: Mapping[str, Any]) -> dict[str, Any]:
         ("solver", SOLVERS),
         ("operator", OPERATORS),
         ("generator_placement", PLACEMENTS),
+        ("world", WORLDS),
     ):
         if name in data:
             kwargs[name] = _choice(data[name], name, choices)
@@ -482,6 +547,10 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
             data[key] = list(data[key])
     data["estimator_params"] = dict(scenario.estimator_params)
     data["faults"] = asdict(scenario.faults)
+    data["mujoco"] = {
+        **asdict(scenario.mujoco),
+        "force_bias_n": list(scenario.mujoco.force_bias_n),
+    }
     return data
 
 

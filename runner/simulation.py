@@ -54,8 +54,8 @@ from predforce.runlog import RowSlots, RunLog
 from predforce.scenario import Scenario
 from predforce.stall import StallWatch, diagnose_stall
 from predforce.viz.cycle_state import CycleState
-from predforce.worlds.kinematic import KinematicWorld
 from predforce.worlds.link import Link
+from predforce.worlds.world import World
 
 _REJECT_CODES = {reason: i + 1 for i, reason in enumerate((*FAULT_REASONS, "duplicate"))}
 
@@ -80,7 +80,7 @@ class SimulatedSystem:
     before the first cycle, so a test or a study can replace a part (a frozen downlink, a
     failing QP) through the objects."""
 
-    world: KinematicWorld
+    world: World
     onboard: OnboardLoop
     ground: GroundStation
     downlink: Link
@@ -310,7 +310,7 @@ def _fill_row(
     row: np.ndarray,
     plan: _RowPlan,
     t_s: float,
-    world: KinematicWorld,
+    world: World,
     onboard: OnboardLoop,
     g: GroundOutput,
     out: OnboardOutput,
@@ -361,7 +361,7 @@ def _assist_row(row: np.ndarray, plan: _RowPlan, g: GroundOutput) -> None:
 
 
 def _cycle_state(
-    t_s: float, scenario: Scenario, world: KinematicWorld, target: Any, g: GroundOutput
+    t_s: float, scenario: Scenario, world: World, target: Any, g: GroundOutput
 ) -> CycleState:
     """What a viewer draws of this cycle (copies it may keep)."""
     state = world.state
@@ -390,6 +390,7 @@ def _run_summary(
     operated = scenario.mode in ("manual", "hybrid")
     summary: dict[str, Any] = {
         "mode": scenario.mode,
+        "world": scenario.world,
         "robot": onboard.arm.robot.name,
         "scenario": scenario.name,
         "cycles": len(log),

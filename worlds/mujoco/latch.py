@@ -1,0 +1,77 @@
+"""The latches of a compound mechanism: which stage may move.
+
+Stage ``k`` moves while every other stage's lead joint is held by its lock (a MuJoCo
+joint equality at the joint's current value). When stage ``k`` reaches its end the latch
+at the join engages: stage ``k`` is locked there too. It releases once the generalized
+force on stage ``k+1`` (the force its lock carries, per metre of arc) exceeds the latch
+release force; then stage ``k+1`` is freed. This is the kinematic plant's latch law
+(docs/method.md 5.1) on the mechanism's own constraint forces.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from predforce.worlds.mujoco.mechanism import Mechanism
+
+END_TOLERANCE = 1e-4
+"""A lead joint within this of its travel is at its end [rad or m]."""
+
+
+class LatchSequence:
+    """The stage in motion and the latch state of a mechanism (module doc).
+
+    Args:
+        mechanism: the stages.
+        locks: the lock equality ids, one per stage.
+        lead_qpos: the lead joints' qpos addresses.
+        lead_dof: the lead joints' dof addresses.
+        release_force_n: the latch release force [N].
+    """
+
+    def __init__(
+        self,
+        mechanism: Mechanism,
+        locks: tuple[int, ...],
+        lead_qpos: np.ndarray,
+        lead_dof: np.ndarray,
+        release_force_n: float,
+    ) -> None:
+        self.mechanism = mechanism
+        self._locks = locks
+        self._qpos = lead_qpos
+        self._dof = lead_dof
+        self.release_force_n = release_force_n
+        self.stage = 0
+        self.latched = False
+
+    def start(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Stage 0 free, the later stages locked at 0."""
+        for k, eq in enumerate(self._locks):
+            model.eq_data[eq, :5] = 0.0
+            data.eq_active[eq] = k > 0
+        self.stage, self.latched = 0, False
+
+    def update(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """After a physics step: engage the latch at a stage's end, release it above the
+        release force."""
+        k = self.stage
+        stages = self.mechanism.stages
+        if k + 1 >= len(stages):
+            return
+        if not self.latched:
+            if data.qpos[self._qpos[k]] >= stages[k].travel - END_TOLERANCE:
+                model.eq_data[self._locks[k], 0] = stages[k].travel
+                data.eq_active[self._locks[k]] = True
+                self.latched = True
+            return
+        if self.pushing_force_n(data, k + 1) > self.release_force_n:
+            data.eq_active[self._locks[k + 1]] = False
+            self.stage, self.latched = k + 1, False
+
+    def pushing_force_n(self, data: mujoco.MjData, k: int) -> float:
+        """The generalized force [N] on stage ``k``'s lead joint that its lock resists."""
+        dof = self._dof[k]
+        # the constraint force on the dof is minus the applied generalized force it holds
+        return float(-data.qfrc_constraint[dof] / self.mechanism.stages[k].m_per_unit)
