@@ -97,7 +97,7 @@ def build_scene(
     spec.add_sensor(name="wrist_torque", type=mujoco.mjtSensor.mjSENS_TORQUE,
                     objtype=mujoco.mjtObj.mjOBJ_SITE, objname="wrist_ft")  # fmt: skip
     _add_bus(spec, mechanism)
-    last = _add_truss(spec, mechanism, damping_n_s_per_m, friction_n)
+    last = _add_truss(spec, mechanism, damping_n_s_per_m, friction_n, 2.0 * physics_dt_s)
     weld = spec.add_equality(type=mujoco.mjtEq.mjEQ_WELD, name1=tool_name, name2=last.name,
                              objtype=mujoco.mjtObj.mjOBJ_BODY)  # fmt: skip
     weld.solref = [grasp_time_constant_s, 1.0]
@@ -145,9 +145,16 @@ def _add_bus(spec: mujoco.MjSpec, mechanism: Mechanism) -> None:
 
 
 def _add_truss(
-    spec: mujoco.MjSpec, mechanism: Mechanism, damping_n_s_per_m: float, friction_n: float
+    spec: mujoco.MjSpec,
+    mechanism: Mechanism,
+    damping_n_s_per_m: float,
+    friction_n: float,
+    stiff_s: float,
 ) -> mujoco.MjsBody:
-    """The stages' bodies and joints (module doc of mechanism); returns the last body."""
+    """The stages' bodies and joints (module doc of mechanism); returns the last body. The
+    screw couplings and the latch locks are as stiff as the physics step allows
+    (``solref`` time constant ``stiff_s``): a soft coupling would let the handle leave
+    the helix by millimetres under the push."""
     parent, parent_zero = spec.worldbody, pin.SE3.Identity()
     for k, stage in enumerate(mechanism.stages):
         zero = mechanism.end_motion(k).inverse() * pin.SE3(np.eye(3), stage.origin)
@@ -165,10 +172,12 @@ def _add_truss(
                                       name1=f"truss_coupled{k}", name2=f"truss_lead{k}",
                                       objtype=mujoco.mjtObj.mjOBJ_JOINT)  # fmt: skip
             screw.data[:5] = [0.0, stage.coupled_m_per_rad, 0.0, 0.0, 0.0]
+            screw.solref = [stiff_s, 1.0]
         lock = spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name=f"truss_lock{k}",
                                  name1=f"truss_lead{k}",
                                  objtype=mujoco.mjtObj.mjOBJ_JOINT)  # fmt: skip
         lock.active = k > 0  # a later stage waits behind its latch
+        lock.solref = [stiff_s, 1.0]
         parent, parent_zero = body, zero
     handle = parent_zero.inverse().act(mechanism.handle)
     parent.add_site(name="truss_handle", pos=handle)

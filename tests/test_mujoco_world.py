@@ -1,0 +1,171 @@
+"""The MuJoCo world (docs/method.md 5.5): the scene, the wrist sensor's conventions, the
+latch, the scenario's ``world`` field, and the controller completing in it."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+from predforce.build import build_world, setup_run
+from predforce.cli import main
+from predforce.errors import ConfigError
+from predforce.scenario import load_scenario, scenario_from_dict
+from predforce.simulation import simulate
+
+mujoco = pytest.importorskip("mujoco")
+
+from predforce.worlds.mujoco.world import MujocoWorld  # noqa: E402
+
+
+def _world(name: str, **overrides: object) -> MujocoWorld:
+    scenario = load_scenario(name).with_overrides(world="mujoco", **overrides)
+    world = build_world(scenario, setup_run(scenario))
+    assert isinstance(world, MujocoWorld)
+    return world
+
+
+def _hold(world: MujocoWorld, seconds: float) -> None:
+    """The arm holds its start pose (zero joint velocities) for ``seconds``."""
+    v = np.zeros(world.robot.model.nv)
+    for _ in range(round(seconds / 0.001)):
+        world.step(v, 0.001)
+        world.advance(0.001)
+
+
+def test_unknown_world_is_a_config_error_naming_the_valid_ones() -> None:
+    data = {"path": load_scenario("hinge-panel").path, "world": "gazebo"}
+    with pytest.raises(ConfigError) as info:
+        scenario_from_dict(data)
+    assert info.value.field == "world"
+    assert info.value.value == "gazebo"
+    assert "kinematic, mujoco" in str(info.value)
+
+
+def test_a_path_that_is_no_mechanism_is_refused_naming_the_mechanisms() -> None:
+    scenario = load_scenario("spline-track").with_overrides(world="mujoco")
+    with pytest.raises(ConfigError) as info:
+        build_world(scenario, setup_run(scenario))
+    assert info.value.field == "path"
+    assert info.value.value == "spline"
+    assert "hinge, slide, screw, compound" in str(info.value)
+
+
+def test_the_scene_puts_the_handle_on_the_true_path_and_the_tool_on_the_handle() -> None:
+    world = _world("coilable-mast")
+    model, data = world.model, world.data
+    handle = data.site_xpos[model.site("truss_handle").id]
+    np.testing.assert_allclose(handle, world.path.point(0.0), atol=1e-9)
+    np.testing.assert_allclose(data.xpos[world.scene.tool_body], handle, atol=1e-5)
+    # the screw's lead joint at its end carries the handle to the path's end
+    stage = world.mechanism.stages[0]
+    data.eq_active[:] = False
+    data.qpos[world.scene.lead_qpos[0]] = stage.travel
+    data.qpos[model.joint("truss_coupled0").qposadr[0]] = stage.coupled_m_per_rad * stage.travel
+    mujoco.mj_kinematics(model, data)
+    np.testing.assert_allclose(handle, world.path.point(world.path.length_m), atol=1e-9)
+
+
+def test_a_known_push_on_the_tool_reads_as_the_opposite_force_in_the_base_frame() -> None:
+    """Released from the grasp, the arm holds still while a known force P and torque T
+    (about the tool point) push the tool: the tool then applies -P and -T to what pushes
+    it. Before the push, the sensor reads zero: the tool's weight is compensated."""
+    world = _world("hinge-panel")
+    world.data.eq_active[world.scene.weld] = False
+    _hold(world, 0.3)
+    np.testing.assert_allclose(world.force_n, 0.0, atol=0.02)
+    np.testing.assert_allclose(world.torque_n_m, 0.0, atol=0.005)
+    push_n, twist_n_m = np.array([3.0, -2.0, 5.0]), np.array([0.2, 0.1, -0.3])
+    body = world.scene.tool_body
+    com = world.data.xipos[body]
+    point = world.data.xpos[body]
+    world.data.xfrc_applied[body, :3] = push_n
+    world.data.xfrc_applied[body, 3:] = twist_n_m + np.cross(point - com, push_n)
+    _hold(world, 1.0)
+    np.testing.assert_allclose(world.force_n, -push_n, atol=0.05)
+    np.testing.assert_allclose(world.torque_n_m, -twist_n_m, atol=0.01)
+    # the impedance gave way by P / fp along the push
+    sag = world._p_meas - world.p_tool
+    np.testing.assert_allclose(sag, push_n / 2000.0, atol=2e-4)
+
+
+def test_the_latch_holds_below_the_release_force_and_releases_above_it() -> None:
+    """hinge-then-slide: with the hinge at its end the latch engages; a push along the
+    slide of 3 N (release 5 N) leaves it, 8 N releases it and the slide moves."""
+    world = _world("hinge-then-slide")
+    model, data, scene, latches = world.model, world.data, world.scene, world.latches
+    data.eq_active[scene.weld] = False
+    data.qpos[scene.lead_qpos[0]] = world.mechanism.stages[0].travel
+    mujoco.mj_forward(model, data)
+    latches.update(model, data)
+    assert latches.latched and latches.stage == 0
+    handle_body = model.eq_obj2id[scene.weld]
+    direction = world.mechanism.stages[1].axis
+
+    def push(force_n: float, seconds: float) -> None:
+        data.xfrc_applied[handle_body, :3] = force_n * direction
+        for _ in range(round(seconds / model.opt.timestep)):
+            mujoco.mj_step(model, data)
+            latches.update(model, data)
+
+    push(3.0, 0.3)
+    assert latches.latched
+    assert data.qpos[scene.lead_qpos[1]] == pytest.approx(0.0, abs=1e-5)
+    assert latches.pushing_force_n(data, 1) == pytest.approx(3.0, abs=0.05)
+    push(8.0, 0.3)
+    assert not latches.latched and latches.stage == 1
+    assert data.qpos[scene.lead_qpos[1]] > 0.005
+    # the hinge stays locked at its end while the slide moves
+    assert data.qpos[scene.lead_qpos[0]] == pytest.approx(world.mechanism.stages[0].travel, 1e-4)
+
+
+def test_hinge_panel_in_mujoco_pushes_along_the_path_with_the_measured_force() -> None:
+    """1.5 s of the default scenario in MuJoCo: the panel turns at the kinematic world's
+    speed, and the measured force is on the true tangent at the target size."""
+    scenario = load_scenario("hinge-panel").with_overrides(world="mujoco", duration_s=1.5)
+    result = simulate(scenario)
+    assert result.metrics["world"] == "mujoco"
+    log = result.log
+    t, s = log.column("t"), log.column("s")
+    steady = t > 0.5
+    speed_m_per_s = (s[-1] - s[steady][0]) / (t[-1] - t[steady][0])
+    assert speed_m_per_s == pytest.approx((10.0 - 1.0) / 200.0, rel=0.05)
+    along, across = log.column("f_along")[steady], log.column("f_across")[steady]
+    assert np.mean(along) == pytest.approx(10.0, abs=0.1)
+    assert np.sqrt(np.mean(across**2)) < 0.3  # measured about 0.15 N here
+    # the log's force is the sensor's, not fp (Pc - Pt): the two differ by the dynamics
+    pc, pt = log.table.vector("pc")[steady], log.table.vector("pt")[steady]
+    spring = 2000.0 * (pc - pt)
+    assert np.max(np.abs(spring - log.table.vector("f")[steady])) > 1e-3
+
+
+def test_without_mujoco_the_cli_says_how_to_install_it(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: object, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco raises ImportError
+    code = main(["run", "hinge-panel", "--world", "mujoco", "--out", str(tmp_path), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.strip().count("\n") == 0
+    assert "pip install 'predforce[mujoco]'" in err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("name", "normal_ratio_max"),
+    [
+        ("hinge-panel", 0.05),  # measured 0.026
+        ("sliding-mast", 0.05),  # 0.006
+        ("coilable-mast", 0.05),  # 0.021
+        # the 60 deg kink at the latch: 0.093 in the kinematic world too, 0.121 here
+        ("hinge-then-slide", 0.15),
+    ],
+)
+def test_every_mechanism_scenario_completes_in_mujoco_within_the_force_figures(
+    name: str, normal_ratio_max: float
+) -> None:
+    metrics = simulate(load_scenario(name).with_overrides(world="mujoco")).metrics
+    assert metrics["completed"]
+    assert metrics["normal_force_ratio"] <= normal_ratio_max
+    assert metrics["tangent_force_error_ratio"] <= 0.10
