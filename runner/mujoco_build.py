@@ -28,7 +28,7 @@ def build_mujoco_world(scenario: Scenario, setup: RunSetup) -> World:
         import mujoco  # noqa: F401
     except ImportError:
         raise ConfigError("world", "mujoco", INSTALL_HINT) from None
-    from predforce.worlds.mujoco.arm_control import ArmServo, Gains, default_arm_control
+    from predforce.worlds.mujoco.arm_control import DEFAULT_ARM_CONTROL, ArmServo, Gains
     from predforce.worlds.mujoco.mechanism import mechanism_of
     from predforce.worlds.mujoco.scene import build_scene
     from predforce.worlds.mujoco.world import MujocoWorld
@@ -38,12 +38,14 @@ def build_mujoco_world(scenario: Scenario, setup: RunSetup) -> World:
         raise ConfigError("jam_at_s_m", scenario.jam_at_s_m, "the mujoco world has no jam fault")
     options = scenario.mujoco
     mechanism = mechanism_of(setup.true_path, scenario.path.get("type"))
-    control = options.arm_control or default_arm_control(setup.robot.name)
+    control = options.arm_control or DEFAULT_ARM_CONTROL
+    gains = Gains(scenario.stiffness_n_per_m, scenario.rotational_stiffness_n_m_per_rad)
     scene = build_scene(
         setup.robot,
         robot_base_pose(scenario),
         mechanism,
         setup.q_start,
+        velocity_servo_gain=None if control == "impedance" else gains.servo_gain_n_m_s_per_rad,
         physics_dt_s=scenario.dt_s / options.substeps,
         damping_n_s_per_m=scenario.damping_n_s_per_m,
         friction_n=scenario.friction_n,
@@ -59,7 +61,6 @@ def build_mujoco_world(scenario: Scenario, setup: RunSetup) -> World:
         np.asarray(options.force_bias_n, dtype=float),
         np.random.default_rng([scenario.seed, 4]),
     )
-    gains = Gains(scenario.stiffness_n_per_m, scenario.rotational_stiffness_n_m_per_rad)
     return MujocoWorld(
         setup.robot,
         scene,

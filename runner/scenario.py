@@ -103,8 +103,8 @@ class MujocoOptions:
 
     Attributes:
         arm_control: the arm's low-level control, ``impedance`` (torque-controlled arm) or
-            ``admittance`` (velocity-controlled arm); None: the robot's default (impedance
-            for the Panda, admittance for the others).
+            ``admittance`` (velocity-controlled arm; not yet stable in contact); None: the
+            default, impedance.
         substeps: physics steps per control cycle (the physics step is ``dt_s / substeps``).
         grasp_time_constant_s: time constant of the grasp weld (MuJoCo ``solref``) [s]:
             the softer the grasp, the longer.

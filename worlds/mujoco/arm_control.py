@@ -19,7 +19,11 @@ and its own model (the controller's Pinocchio model, the same URDF as the scene)
   velocity servo tracks ``x_ref = Pc + delta`` (and the orientation likewise):
 
       qd_ref = v + J^+ [delta' + k_p (x_ref - x) ; k_p (log(R_ref R^T))]
-      tau    = k_v (qd_ref - qd) + g(q)          (the servo, with its gravity feed-forward)
+
+  sent to the joints' velocity servos (MuJoCo velocity actuators, ``k_v (qd_ref - qd)``)
+  with the model's gravity torques as the servo's feed-forward.
+
+:meth:`ArmServo.command` returns the actuators' controls and the feed-forward torques.
 """
 
 from __future__ import annotations
@@ -33,15 +37,14 @@ import pinocchio as pin
 from predforce.robots.arm import Robot
 
 ARM_CONTROLS = ("impedance", "admittance")
-DEFAULT_ARM_CONTROL = {"panda": "impedance"}
-"""Per preset, the arm's control; any other arm is velocity-controlled (admittance)."""
+DEFAULT_ARM_CONTROL = "impedance"
+"""The arm's control in the MuJoCo world for every arm. The Panda is torque-controlled;
+the UR and xArm arms are velocity-controlled in reality, but the admittance is not yet
+stable against the welded mechanism at the gains tried (README: The MuJoCo world), so
+their impedance figures here are optimistic."""
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
-
-def default_arm_control(robot_name: str) -> str:
-    """``impedance`` for a torque-controlled arm (the Panda), else ``admittance``."""
-    return DEFAULT_ARM_CONTROL.get(robot_name, "admittance")
 
 
 @dataclass(frozen=True)
@@ -55,7 +58,7 @@ class Gains:
         effective_mass_kg: the mass the impedance damping is matched to [kg].
         effective_inertia_kg_m2: the rotational one [kg m^2].
         null_stiffness_n_m_per_rad: ``k_n`` [N m/rad].
-        servo_gain_n_m_s_per_rad: ``k_v`` of the velocity servo [N m s/rad].
+        servo_gain_n_m_s_per_rad: ``k_v`` of the velocity servos [N m s/rad].
         tracking_gain_per_s: ``k_p`` of the servo's pose tracking [1/s].
         admittance_time_constant_s: ``D_a / fp`` [s].
         reference_filter_s: time constant of the low-pass on the reference's velocity the
@@ -69,8 +72,8 @@ class Gains:
     effective_inertia_kg_m2: float = 0.02
     null_stiffness_n_m_per_rad: float = 10.0
     servo_gain_n_m_s_per_rad: float = 100.0
-    tracking_gain_per_s: float = 100.0
-    admittance_time_constant_s: float = 0.02
+    tracking_gain_per_s: float = 50.0
+    admittance_time_constant_s: float = 0.1
     reference_filter_s: float = 0.005
 
 
@@ -103,7 +106,7 @@ class ArmServo:
         self.offset_rad = np.zeros(3)
         """The admittance's rotational offset (rotation vector, world) [rad]."""
 
-    def torques(
+    def command(
         self,
         q: np.ndarray,
         qd: np.ndarray,
@@ -114,8 +117,9 @@ class ArmServo:
         force_n: np.ndarray,
         torque_n_m: np.ndarray,
         dt_s: float,
-    ) -> np.ndarray:
-        """The joint torques for one control period ``dt_s``.
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """(the actuators' controls, feed-forward joint torques or None) for one control
+        period ``dt_s``: torques (impedance) or joint velocities (admittance).
 
         Args:
             q, qd: the encoders' joint positions and velocities.
@@ -133,9 +137,10 @@ class ArmServo:
         if self._p_ref_last is None:  # the first period: the reference at rest
             self._p_ref_last, self._rotation_ref_last = p_ref, rotation_ref
         if self.mode == "impedance":
-            return self._impedance(q, qd, q_ref, J, x, rotation, p_ref, rotation_ref, dt_s)
-        return self._admittance(q, qd, v, J, x, rotation, p_ref, rotation_ref,
-                                force_n, torque_n_m, dt_s)  # fmt: skip
+            return self._impedance(q, qd, q_ref, J, x, rotation, p_ref, rotation_ref, dt_s), None
+        qd_ref = self._admittance(v, J, x, rotation, p_ref, rotation_ref,
+                                  force_n, torque_n_m, dt_s)  # fmt: skip
+        return qd_ref, pin.computeGeneralizedGravity(model, data, q)
 
     def _impedance(
         self,
@@ -172,8 +177,6 @@ class ArmServo:
 
     def _admittance(
         self,
-        q: np.ndarray,
-        qd: np.ndarray,
         v: np.ndarray,
         J: np.ndarray,
         x: np.ndarray,
@@ -195,6 +198,4 @@ class ArmServo:
         twist[:3] = rate_m + g.tracking_gain_per_s * (p_ref + self.offset_m - x)
         rotation_target = pin.exp3(self.offset_rad) @ rotation_ref
         twist[3:] = rate_rad + g.tracking_gain_per_s * pin.log3(rotation_target @ rotation.T)
-        qd_ref = v + np.linalg.lstsq(J, twist, rcond=1e-4)[0]
-        gravity = pin.computeGeneralizedGravity(self._model, self._data, q)
-        return g.servo_gain_n_m_s_per_rad * (qd_ref - qd) + gravity
+        return v + np.linalg.lstsq(J, twist, rcond=1e-4)[0]

@@ -13,9 +13,10 @@ the grasp, the wrist force/torque sensor and the arm's actuators.
   (MuJoCo's ``solref``), its anchor at the grasp point;
 * wrist sensor: MuJoCo ``force`` and ``torque`` sensors at a site at the origin of the
   flange body, the first jointless body between the last arm joint and the tool;
-* actuators: a motor per arm joint; the arm's low-level control
-  (:mod:`~predforce.worlds.mujoco.arm_control`) computes the torques: an impedance, or
-  the joint velocity servo of a velocity-controlled arm.
+* actuators: per arm joint, a motor (torque-controlled arm: the impedance sets the
+  torques) or a velocity servo (velocity-controlled arm: the admittance sets the joint
+  velocities; MuJoCo integrates the servo's damping implicitly, so a stiff servo on a
+  light wrist joint stays stable at the physics step).
 """
 
 from __future__ import annotations
@@ -74,12 +75,14 @@ def build_scene(
     mechanism: Mechanism,
     q_start: np.ndarray,
     *,
+    velocity_servo_gain: float | None,
     physics_dt_s: float,
     damping_n_s_per_m: float,
     friction_n: float,
     grasp_time_constant_s: float,
 ) -> Scene:
-    """Build and compile the scene with the arm at ``q_start`` and the grasp closed there."""
+    """Build and compile the scene with the arm at ``q_start`` and the grasp closed there;
+    ``velocity_servo_gain`` [N m s/rad]: velocity servos of that gain, None: motors."""
     spec = mujoco.MjSpec.from_string(mujoco_urdf_text(robot))
     spec.option.timestep = physics_dt_s
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -102,8 +105,13 @@ def build_scene(
                              objtype=mujoco.mjtObj.mjOBJ_BODY)  # fmt: skip
     weld.solref = [grasp_time_constant_s, 1.0]
     joint_names = list(robot.model.names[1:])
-    for name in joint_names:  # a motor per joint: the arm's low-level control sets torques
-        spec.add_actuator(name=f"act_{name}", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    for name in joint_names:
+        actuator = spec.add_actuator(name=f"act_{name}", target=name,
+                                     trntype=mujoco.mjtTrn.mjTRN_JOINT)  # fmt: skip
+        if velocity_servo_gain is not None:  # force = kv (ctrl - qd), integrated implicitly
+            actuator.gainprm[0] = velocity_servo_gain
+            actuator.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+            actuator.biasprm[:3] = [0.0, 0.0, -velocity_servo_gain]
     model = spec.compile()
     ids = [model.joint(name).id for name in joint_names]
     leads = [model.joint(f"truss_lead{k}").id for k in range(len(mechanism.stages))]

@@ -9,7 +9,7 @@ Per control cycle ``dt_s`` (docs/method.md 5.5):
 * :meth:`MujocoWorld.step`: the QP's joint velocities move the arm's reference joints
   ``q_ref`` (their tool pose is Pc, logged as ``pc_*``);
 * :meth:`MujocoWorld.advance`: the arm's low-level control
-  (:mod:`~predforce.worlds.mujoco.arm_control`) sets the motor torques, held over
+  (:mod:`~predforce.worlds.mujoco.arm_control`) sets the actuators, held over
   ``substeps`` physics steps; the latches update; the truth (``s`` from the mechanism's
   joints) is read back.
 
@@ -136,10 +136,13 @@ class MujocoWorld:
         s_before = self.state.s_m
         q = data.qpos[scene.arm_qpos]
         qd = data.qvel[scene.arm_dof]
-        data.ctrl[:] = self.servo.torques(
+        ctrl, feed_forward = self.servo.command(
             q, qd, self.q, self._v, self.p_tool, self.rotation_tool,
             self.force_n, self.torque_n_m, dt_s,
         )  # fmt: skip
+        data.ctrl[:] = ctrl
+        if feed_forward is not None:
+            data.qfrc_applied[scene.arm_dof] = feed_forward
         for _ in range(self.substeps):
             mujoco.mj_step(model, data)
         self.physics_steps += self.substeps
