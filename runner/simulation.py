@@ -374,7 +374,7 @@ def _cycle_state(
         world.force_n,
         world.torque_n_m,
         target.tangent.copy(),
-        world.q.copy(),
+        world.q_drawn.copy(),
         scenario.mode,
         g.view.cues,
         g.deflection.copy() if scenario.mode == "manual" else None,

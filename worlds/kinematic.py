@@ -63,6 +63,11 @@ class KinematicWorld:
         pin.framesForwardKinematics(self.robot.model, self._data, self.q)
         return self._data.oMf[self.robot.tool_frame_id]
 
+    @property
+    def q_drawn(self) -> np.ndarray:
+        """The joints a viewer draws: the ideal arm is where it is commanded."""
+        return self.q
+
     def grasp_rotation_now(self) -> np.ndarray:
         """The grasp orientation the structure imposes now (truth)."""
         return self.state.rotation @ self.grasp_rotation

@@ -27,6 +27,11 @@ class World(Protocol):
     torque_n_m: np.ndarray
     state: PlantState
 
+    @property
+    def q_drawn(self) -> np.ndarray:
+        """The joints a viewer draws: where the arm is (the encoders in MuJoCo)."""
+        ...
+
     def grasp_rotation_now(self) -> np.ndarray:
         """The grasp orientation the structure imposes now (truth)."""
         ...

@@ -99,6 +99,11 @@ class MujocoWorld:
         """The encoders' joint positions (a copy)."""
         return self.data.qpos[self.scene.arm_qpos].copy()
 
+    @property
+    def q_drawn(self) -> np.ndarray:
+        """The joints a viewer draws: the encoders' (where the dynamic arm is)."""
+        return self.q_measured
+
     def _fk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         data = self._pin_data
         pin.framesForwardKinematics(self.robot.model, data, q)
