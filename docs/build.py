@@ -65,6 +65,9 @@ def build(out_dir: Path = DEFAULT_OUT, modules: tuple[str, ...] = MODULES) -> Pa
         show_source=True,
     )
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # the gamepad module imports it
+    # The MuJoCo world renders nothing; MuJoCo's OpenGL probe runs a subprocess that pdoc's
+    # import sandbox refuses.
+    os.environ.setdefault("MUJOCO_GL", "disable")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with warnings.catch_warnings():
