@@ -113,7 +113,7 @@ class MujocoOptions:
     """
 
     arm_control: str | None = None
-    substeps: int = 2
+    substeps: int = 1
     grasp_time_constant_s: float = 0.01
     force_noise_n: float = 0.0
     force_bias_n: tuple[float, float, float] = (0.0, 0.0, 0.0)

@@ -18,7 +18,13 @@ and its own model (the controller's Pinocchio model, the same URDF as the scene)
   ``D_a delta' + fp delta = -F``, so at rest ``F = fp (Pc - x_ref)``; the arm's joint
   velocity servo tracks ``x_ref = Pc + delta`` (and the orientation likewise):
 
-      qd_ref = v + J^+ [delta' + k_p (x_ref - x) ; k_p (log(R_ref R^T))]
+      qd_ref = v + J^+ [k_p (x_ref - x) ; k_p log(R_ref R^T)]
+
+  (no feed-through of ``delta'``: against the welded mechanism the servo is stiff, and a
+  force-proportional velocity command oscillated at the control rate). Against the
+  mechanism the servo's stiffness ``K_s`` adds in series with ``fp``: stiffer than fp for
+  changes faster than ``D_a / fp``; it is not yet stable in a run at the gains tried
+  (README, The MuJoCo world).
 
   sent to the joints' velocity servos (MuJoCo velocity actuators, ``k_v (qd_ref - qd)``)
   with the model's gravity torques as the servo's feed-forward.
@@ -44,7 +50,6 @@ stable against the welded mechanism at the gains tried (README: The MuJoCo world
 their impedance figures here are optimistic."""
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
 
 
 @dataclass(frozen=True)
@@ -195,7 +200,7 @@ class ArmServo:
         self.offset_m = self.offset_m + rate_m * dt_s
         self.offset_rad = self.offset_rad + rate_rad * dt_s
         twist = np.empty(6)
-        twist[:3] = rate_m + g.tracking_gain_per_s * (p_ref + self.offset_m - x)
+        twist[:3] = g.tracking_gain_per_s * (p_ref + self.offset_m - x)
         rotation_target = pin.exp3(self.offset_rad) @ rotation_ref
-        twist[3:] = rate_rad + g.tracking_gain_per_s * pin.log3(rotation_target @ rotation.T)
+        twist[3:] = g.tracking_gain_per_s * pin.log3(rotation_target @ rotation.T)
         return v + np.linalg.lstsq(J, twist, rcond=1e-4)[0]

@@ -1,19 +1,19 @@
 """The wrist force/torque sensor: MuJoCo's force and torque sensors at the flange site,
 turned into the wrench the tool applies to the object.
 
-MuJoCo reports, in the site frame, the wrench the flange body's parent (the last arm
-link) exerts on the flange subtree (flange, hand, tool). At rest that wrench holds the
-subtree against its weight and against what the object exerts on the tool, so
+MuJoCo reports, in the site frame, the wrench ``(F_s, tau_s)`` the last arm link exerts
+on the flange subtree (flange, hand, tool; ``m`` its mass, ``c`` its centre of mass). At
+rest that wrench, the subtree's weight ``m g`` and what the object exerts on the tool
+balance, so what the tool applies to the object is (``R`` the site's orientation, ``p``
+its position, Pt the tool point the torque is taken about):
 
-    F_tool->object = -(F_object->tool) = R_site F_sensor + m g
-    tau_tool->object (about the tool point Pt)
-                   = R_site tau_sensor + (c - p_site) x m g + (p_site - Pt) x (R_site F_sensor)
-                     ... evaluated as the moment balance of the subtree about Pt
+    F   = R F_s + m g
+    tau = R tau_s + (p - Pt) x (R F_s) + (c - Pt) x (m g)
 
-with ``m``, ``c`` the subtree's mass and centre of mass (the gravity compensation for the
-tool's own weight: a calibration, as on a real sensor). The sign convention is checked
-by a test that pushes the tool with a known force. Optional Gaussian noise (per axis,
-per cycle) and a constant bias are added to the sensor's own readings.
+The ``m g`` terms are the gravity compensation for the tool's own weight (a calibration,
+as on a real sensor); the hand's inertia is not compensated. A test pushes the tool with
+a known wrench to check the signs. Optional Gaussian noise (per axis, per cycle) and a
+constant bias are added to the sensor's own readings.
 """
 
 from __future__ import annotations
@@ -70,9 +70,12 @@ class WristSensor:
         com = data.subtree_com[self._body]
         force = f_parent + self._weight_n
         # Moment balance of the subtree about p_tool: parent wrench + weight + object's = 0.
-        torque = (
-            t_parent
-            + np.cross(site - p_tool, f_parent)
-            + np.cross(com - p_tool, self._weight_n)
-        )
+        torque = t_parent + _cross(site - p_tool, f_parent) + _cross(com - p_tool, self._weight_n)
         return force, torque
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` of two 3-vectors (np.cross costs ~20 us a call; this is the hot path)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
