@@ -66,6 +66,8 @@ class Gains:
         servo_gain_n_m_s_per_rad: ``k_v`` of the velocity servos [N m s/rad].
         tracking_gain_per_s: ``k_p`` of the servo's pose tracking [1/s].
         admittance_time_constant_s: ``D_a / fp`` [s].
+        servo_acceleration_rad_per_s2: the velocity servos' reference changes by at most
+            this per second (a velocity-controlled arm's acceleration limit) [rad/s^2].
         reference_filter_s: time constant of the low-pass on the reference's velocity the
             impedance damps against [s] (the QP's solution may jump in joint space).
     """
@@ -77,9 +79,10 @@ class Gains:
     effective_inertia_kg_m2: float = 0.02
     null_stiffness_n_m_per_rad: float = 10.0
     servo_gain_n_m_s_per_rad: float = 100.0
-    tracking_gain_per_s: float = 50.0
+    tracking_gain_per_s: float = 100.0
     admittance_time_constant_s: float = 0.1
     reference_filter_s: float = 0.005
+    servo_acceleration_rad_per_s2: float = 2.0
 
 
 class ArmServo:
@@ -104,6 +107,7 @@ class ArmServo:
         self._d_ang = 2.0 * zeta * math.sqrt(k_rot * gains.effective_inertia_kg_m2)
         self._d_null = 2.0 * zeta * math.sqrt(gains.null_stiffness_n_m_per_rad * 0.1)
         self._p_ref_last: np.ndarray | None = None
+        self._qd_ref = np.zeros(robot.model.nv)
         self._ref_twist = np.zeros(6)
         self._rotation_ref_last = np.eye(3)
         self.offset_m = np.zeros(3)
@@ -203,4 +207,7 @@ class ArmServo:
         twist[:3] = g.tracking_gain_per_s * (p_ref + self.offset_m - x)
         rotation_target = pin.exp3(self.offset_rad) @ rotation_ref
         twist[3:] = g.tracking_gain_per_s * pin.log3(rotation_target @ rotation.T)
-        return v + np.linalg.lstsq(J, twist, rcond=1e-4)[0]
+        qd_ref = v + np.linalg.lstsq(J, twist, rcond=1e-4)[0]
+        step = g.servo_acceleration_rad_per_s2 * dt_s
+        self._qd_ref = self._qd_ref + np.clip(qd_ref - self._qd_ref, -step, step)
+        return self._qd_ref
