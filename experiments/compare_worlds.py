@@ -4,9 +4,10 @@ Runs every built-in mechanism scenario in auto, manual (the simulated assisted o
 and hybrid, in both worlds, and prints one Markdown table (normal_force_ratio, tangent
 error, peak force, completion time); then the simulated cycles per second of each world,
 measured in this run (medians over its runs). ``--study`` adds the hinged panel in the
-MuJoCo world over the grasp stiffness fp and the grasp weld's time constant.
+MuJoCo world over the grasp stiffness fp and the grasp weld's time constant. ``--speed``
+only times the default scenario (auto, 3 s) in the two worlds, interleaved, 5 repeats.
 
-    python experiments/compare_worlds.py [--modes auto manual hybrid] [--study]
+    python experiments/compare_worlds.py [--modes auto manual hybrid] [--study] [--speed]
 """
 
 from __future__ import annotations
@@ -71,11 +72,28 @@ def study() -> None:
                           *(h for _, h in COLUMNS)], rows))  # fmt: skip
 
 
+def speed(repeats: int = 5) -> None:
+    """Simulated cycles per second of each world on the default scenario, interleaved."""
+    rates: dict[str, list[float]] = {world: [] for world in WORLDS}
+    for _ in range(repeats):
+        for world in WORLDS:
+            scenario = load_scenario("hinge-panel").with_overrides(world=world, duration_s=3.0)
+            rates[world].append(run_quiet(scenario).metrics["loop_cycles_per_s"])
+    for world in WORLDS:
+        values = ", ".join(f"{r:.0f}" for r in rates[world])
+        median = statistics.median(rates[world])
+        print(f"{world}: median {median:.0f} simulated cycles/s ({values})")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--modes", nargs="+", default=["auto", "manual", "hybrid"])
     parser.add_argument("--study", action="store_true", help="add the fp / grasp study")
+    parser.add_argument("--speed", action="store_true", help="only the speed of each world")
     args = parser.parse_args()
+    if args.speed:
+        speed()
+        return
     compare(args.modes)
     if args.study:
         print()
