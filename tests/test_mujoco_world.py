@@ -90,6 +90,35 @@ def test_a_known_push_on_the_tool_reads_as_the_opposite_force_in_the_base_frame(
     np.testing.assert_allclose(sag, push_n / 2000.0, atol=2e-4)
 
 
+def test_a_sensor_bias_reads_in_the_base_frame_through_the_sensor_orientation() -> None:
+    """A bias given in the sensor's own frame appears, at rest, turned by the flange's
+    orientation into the base frame."""
+    bias_n = np.array([1.0, -0.5, 2.0])
+    world = _world("hinge-panel", mujoco={"force_bias_n": list(bias_n)})
+    world.data.eq_active[world.scene.weld] = False
+    _hold(world, 0.3)
+    rotation = world.data.site_xmat[world.scene.ft_site].reshape(3, 3)
+    np.testing.assert_allclose(world.force_n, rotation @ bias_n, atol=0.03)
+    assert not np.allclose(rotation @ bias_n, bias_n, atol=0.1)  # the frames differ
+
+
+@pytest.mark.parametrize(
+    ("options", "field"),
+    [
+        ({"substeps": 0}, "mujoco.substeps"),
+        ({"substeps": 1.5}, "mujoco.substeps"),
+        ({"arm_control": "position"}, "mujoco.arm_control"),
+        ({"grasp_time_constant_s": 0.0}, "mujoco.grasp_time_constant_s"),
+        ({"force_noise_n": -1.0}, "mujoco.force_noise_n"),
+        ({"stiffnes": 1.0}, "mujoco.stiffnes"),
+    ],
+)
+def test_bad_mujoco_options_name_the_field(options: dict[str, object], field: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        scenario_from_dict({"path": load_scenario("hinge-panel").path, "mujoco": options})
+    assert info.value.field == field
+
+
 def test_the_latch_holds_below_the_release_force_and_releases_above_it() -> None:
     """hinge-then-slide: with the hinge at its end the latch engages; a push along the
     slide of 3 N (release 5 N) leaves it, 8 N releases it and the slide moves."""
@@ -151,14 +180,13 @@ def test_without_mujoco_the_cli_says_how_to_install_it(
     assert "pip install 'predforce[mujoco]'" in err
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "normal_ratio_max"),
     [
-        ("hinge-panel", 0.05),  # measured 0.026
+        ("hinge-panel", 0.05),  # measured 0.025 (about 2 s of wall time)
         ("sliding-mast", 0.05),  # 0.006
-        ("coilable-mast", 0.05),  # 0.021
-        # the 60 deg kink at the latch: 0.093 in the kinematic world too, 0.121 here
+        pytest.param("coilable-mast", 0.05, marks=pytest.mark.slow),  # 0.021, 9 s simulated
+        # after the latch the tangent turns: 0.093 in the kinematic world too, 0.125 here
         ("hinge-then-slide", 0.15),
     ],
 )
@@ -168,4 +196,21 @@ def test_every_mechanism_scenario_completes_in_mujoco_within_the_force_figures(
     metrics = simulate(load_scenario(name).with_overrides(world="mujoco")).metrics
     assert metrics["completed"]
     assert metrics["normal_force_ratio"] <= normal_ratio_max
+    assert metrics["tangent_force_error_ratio"] <= 0.10
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", ["panda", "ur5"])
+def test_the_admittance_completes_the_sliding_mast_at_a_slow_command(robot: str) -> None:
+    """The velocity-controlled arm's admittance (README: measured 0.045 / 0.070 on the
+    Panda, 0.036 / 0.041 on the UR5); at the default command speed it does not settle."""
+    scenario = load_scenario("sliding-mast").with_overrides(
+        world="mujoco",
+        robot=robot,
+        max_command_speed_m_per_s=0.05,
+        mujoco={"arm_control": "admittance"},
+    )
+    metrics = simulate(scenario).metrics
+    assert metrics["completed"]
+    assert metrics["normal_force_ratio"] <= 0.06
     assert metrics["tangent_force_error_ratio"] <= 0.10
