@@ -8,12 +8,19 @@ MuJoCo world over the grasp stiffness fp and the grasp weld's time constant. ``-
 only times the default scenario (auto, 3 s) in the two worlds, interleaved, 5 repeats.
 
     python experiments/compare_worlds.py [--modes auto manual hybrid] [--study] [--speed]
+                                         [--out results/compare_worlds]
+
+With ``--out`` the printed tables are also written to ``OUT/table.md``.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import statistics
+import sys
+from pathlib import Path
 
 from _common import fmt, markdown_table, run_quiet
 from tqdm import tqdm
@@ -90,14 +97,22 @@ def main() -> None:
     parser.add_argument("--modes", nargs="+", default=["auto", "manual", "hybrid"])
     parser.add_argument("--study", action="store_true", help="add the fp / grasp study")
     parser.add_argument("--speed", action="store_true", help="only the speed of each world")
+    parser.add_argument("--out", type=Path, help="also write the tables to OUT/table.md")
     args = parser.parse_args()
-    if args.speed:
-        speed()
-        return
-    compare(args.modes)
-    if args.study:
-        print()
-        study()
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text):
+        if args.speed:
+            speed()
+        else:
+            compare(args.modes)
+            if args.study:
+                print()
+                study()
+    sys.stdout.write(text.getvalue())
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "table.md").write_text(text.getvalue())
+        print(f"wrote {args.out}/table.md")
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ STUDIES = (
     "compare_modes",
     "scenario_matrix",
     "study_faults",
+    "compare_worlds",
 )
 #: results file -> README figure
 README_FIGURES = {
