@@ -5,29 +5,30 @@ reference joints ``q_ref`` and its tool pose ``(Pc, Rc) = FK(q_ref)``, as in the
 kinematic world. Below that, the arm runs at the control rate on its encoders ``(q, qd)``
 and its own model (the controller's Pinocchio model, the same URDF as the scene):
 
-* torque-controlled arms (Panda): a Cartesian impedance of stiffness ``fp`` (and
-  ``k_rot``) around ``(Pc, Rc)``, damped relative to the reference velocity ``J v``, plus
-  the model's gravity and Coriolis torques and a null-space posture term toward
-  ``(q_ref, v)``:
+* torque-controlled arms (the Panda; the default for every arm): a Cartesian impedance of
+  stiffness ``fp`` (and ``k_rot``) around ``(Pc, Rc)``, damped relative to the
+  reference's velocity ``(xd_ref, w_ref)`` (the rate of ``(Pc, Rc)``, low-passed over
+  ``reference_filter_s``: the QP's solution may jump in the joint space), plus the
+  model's gravity and Coriolis torques, the URDF's joint damping and friction, and a
+  null-space posture term toward ``q_ref``:
 
-      tau = J^T [fp (Pc - x) + d (J v - xd)_lin ;  k_rot log(Rc R^T) + d_r (J v - xd)_ang]
-            + nle(q, qd) + N (k_n (q_ref - q) + d_n (v - qd)),   N = I - J^T (J J^T)^-1 J
+      tau = J^T [fp (Pc - x) + d (xd_ref - xd) ;  k_rot log(Rc R^T) + d_r (w_ref - w)]
+            + nle(q, qd) + D qd + f tanh(qd / 0.01 rad/s)
+            + N (k_n (q_ref - q) - d_n qd),        N = I - J^T (J J^T)^-1 J
 
-* velocity-controlled arms (UR, xArm): an admittance of stiffness ``fp`` around ``Pc``
-  driven by the measured wrench ``F``: the reference offset ``delta`` obeys
-  ``D_a delta' + fp delta = -F``, so at rest ``F = fp (Pc - x_ref)``; the arm's joint
-  velocity servo tracks ``x_ref = Pc + delta`` (and the orientation likewise):
+* velocity-controlled arms (UR, xArm in reality): an admittance of stiffness ``fp``
+  around ``Pc`` driven by the measured wrench ``F``: the reference offset ``delta`` obeys
+  ``D_a delta' + fp delta = -F``, so at rest ``F = fp (Pc - x_ref)``; the joints' velocity
+  servos (MuJoCo velocity actuators, ``k_v (qd_ref - qd)``, with the model's gravity
+  torques as feed-forward) track ``x_ref = Pc + delta`` and the orientation likewise:
 
       qd_ref = v + J^+ [k_p (x_ref - x) ; k_p log(R_ref R^T)]
 
-  (no feed-through of ``delta'``: against the welded mechanism the servo is stiff, and a
-  force-proportional velocity command oscillated at the control rate). Against the
-  mechanism the servo's stiffness ``K_s`` adds in series with ``fp``: stiffer than fp for
-  changes faster than ``D_a / fp``; it is not yet stable in a run at the gains tried
-  (README, The MuJoCo world).
-
-  sent to the joints' velocity servos (MuJoCo velocity actuators, ``k_v (qd_ref - qd)``)
-  with the model's gravity torques as the servo's feed-forward.
+  acceleration-limited (a velocity-controlled arm's speed command is). There is no
+  feed-through of ``delta'``: against the welded mechanism the servo is stiff, and a
+  force-proportional velocity command oscillated at the control rate. The servo's
+  stiffness adds in series with ``fp``; the admittance completes the sliding mast at a
+  slow command but does not settle at the default one (README, The MuJoCo world).
 
 :meth:`ArmServo.command` returns the actuators' controls and the feed-forward torques.
 """
@@ -45,9 +46,13 @@ from predforce.robots.arm import Robot
 ARM_CONTROLS = ("impedance", "admittance")
 DEFAULT_ARM_CONTROL = "impedance"
 """The arm's control in the MuJoCo world for every arm. The Panda is torque-controlled;
-the UR and xArm arms are velocity-controlled in reality, but the admittance is not yet
-stable against the welded mechanism at the gains tried (README: The MuJoCo world), so
-their impedance figures here are optimistic."""
+the UR and xArm arms are velocity-controlled in reality, but the admittance does not yet
+settle against the welded mechanism at the default command speed (README: The MuJoCo
+world), so their impedance figures here are optimistic."""
+
+FRICTION_VELOCITY_RAD_PER_S = 0.01
+"""Joint speed over which the compensation of the URDF's Coulomb friction reaches its
+full value (a smooth sign) [rad/s]."""
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -106,6 +111,7 @@ class ArmServo:
         self._d_lin = 2.0 * zeta * math.sqrt(fp * gains.effective_mass_kg)
         self._d_ang = 2.0 * zeta * math.sqrt(k_rot * gains.effective_inertia_kg_m2)
         self._d_null = 2.0 * zeta * math.sqrt(gains.null_stiffness_n_m_per_rad * 0.1)
+        self._joint_friction = bool(np.any(robot.model.damping) or np.any(robot.model.friction))
         self._p_ref_last: np.ndarray | None = None
         self._qd_ref = np.zeros(robot.model.nv)
         self._ref_twist = np.zeros(6)
@@ -178,6 +184,10 @@ class ArmServo:
             + self._d_ang * velocity_error[3:]
         )
         tau = J.T @ wrench + pin.nonLinearEffects(self._model, self._data, q, qd)
+        if self._joint_friction:  # the URDF's joint damping and friction, compensated
+            tau += self._model.damping * qd + self._model.friction * np.tanh(
+                qd / FRICTION_VELOCITY_RAD_PER_S
+            )
         if J.shape[1] > 6:
             posture = g.null_stiffness_n_m_per_rad * (q_ref - q) - self._d_null * qd
             JJt = J @ J.T + 1e-6 * np.eye(6)

@@ -33,6 +33,10 @@ from predforce.worlds.mujoco.mechanism import Mechanism
 from predforce.worlds.mujoco.urdf import mujoco_urdf_text
 from predforce.worlds.satellite import SatelliteGeometry
 
+ARMATURE_KG_M2 = 0.1
+"""Reflected inertia of each arm joint's motor and gearbox [kg m^2] (not in the URDFs;
+real arms' are of this order). Without it a light last link (the UR10's wrist, 1e-4 kg
+m^2) turns the impedance's damping, applied once per 1 ms control period, unstable."""
 TRUSS_BODY_MASS_KG = 0.5
 """Mass of each moving body of the truss [kg] (offloaded: it adds inertia, not weight)."""
 
@@ -106,6 +110,7 @@ def build_scene(
     weld.solref = [grasp_time_constant_s, 1.0]
     joint_names = list(robot.model.names[1:])
     for name in joint_names:
+        spec.joint(name).armature = ARMATURE_KG_M2
         actuator = spec.add_actuator(name=f"act_{name}", target=name,
                                      trntype=mujoco.mjtTrn.mjTRN_JOINT)  # fmt: skip
         if velocity_servo_gain is not None:  # force = kv (ctrl - qd), integrated implicitly
