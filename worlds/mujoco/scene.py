@@ -105,8 +105,8 @@ def build_scene(
                     objtype=mujoco.mjtObj.mjOBJ_SITE, objname="wrist_ft")  # fmt: skip
     _add_bus(spec, mechanism)
     last = _add_truss(spec, mechanism, damping_n_s_per_m, friction_n, 2.0 * physics_dt_s)
-    weld = spec.add_equality(type=mujoco.mjtEq.mjEQ_WELD, name1=tool_name, name2=last.name,
-                             objtype=mujoco.mjtObj.mjOBJ_BODY)  # fmt: skip
+    weld = spec.add_equality(type=mujoco.mjtEq.mjEQ_WELD, name="grasp", name1=tool_name,
+                             name2=last.name, objtype=mujoco.mjtObj.mjOBJ_BODY)  # fmt: skip
     weld.solref = [grasp_time_constant_s, 1.0]
     joint_names = list(robot.model.names[1:])
     for name in joint_names:
@@ -127,7 +127,7 @@ def build_scene(
         model.jnt_qposadr[leads].copy(),
         model.jnt_dofadr[leads].copy(),
         tuple(model.equality(f"truss_lock{k}").id for k in range(len(mechanism.stages))),
-        model.equality(weld.name).id if weld.name else model.neq - 1,
+        model.equality("grasp").id,
         model.body(flange.name).id,
         model.body(tool_name).id,
         model.sensor_adr[model.sensor("wrist_force").id],
@@ -139,14 +139,13 @@ def build_scene(
 
 
 def _flange_body(spec: mujoco.MjSpec, tool_name: str) -> mujoco.MjsBody:
-    """The first jointless body on the way from the last jointed body down to the tool."""
+    """The topmost jointless body on the way from the tool up to the last jointed body."""
     body = spec.body(tool_name)
-    below = body
-    while body.parent is not None and body.first_joint() is None:
-        below, body = body, body.parent
-    if below is spec.body(tool_name) and body.first_joint() is not None and below is body:
+    if body.first_joint() is not None:
         raise ConfigError("robot", tool_name, "the tool body must not carry a joint")
-    return below
+    while body.parent.name != "world" and body.parent.first_joint() is None:
+        body = body.parent
+    return body
 
 
 def _add_bus(spec: mujoco.MjSpec, mechanism: Mechanism) -> None:
