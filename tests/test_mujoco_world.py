@@ -3,7 +3,9 @@ latch, the scenario's ``world`` field, and the controller completing in it."""
 
 from __future__ import annotations
 
+import json
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -167,6 +169,17 @@ def test_hinge_panel_in_mujoco_pushes_along_the_path_with_the_measured_force() -
     pc, pt = log.table.vector("pc")[steady], log.table.vector("pt")[steady]
     spring = 2000.0 * (pc - pt)
     assert np.max(np.abs(spring - log.table.vector("f")[steady])) > 1e-3
+
+
+@pytest.mark.parametrize("world", ["kinematic", "mujoco"])
+def test_one_scenario_file_runs_in_either_world_from_the_cli(world: str, tmp_path: Path) -> None:
+    out = tmp_path / world
+    args = ["run", "hinge-panel", "--world", world, "--duration-s", "0.3", "--out", str(out)]
+    assert main([*args, "--quiet", "--no-plot"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["world"] == world
+    assert json.loads((out / "scenario.json").read_text())["world"] == world
+    assert metrics["progress"] > 0.02  # the panel moved: 0.3 s at about 45 mm/s
 
 
 def test_without_mujoco_the_cli_says_how_to_install_it(
