@@ -4,7 +4,10 @@ Stage ``k`` moves while every other stage's lead joint is held by its lock (a Mu
 joint equality at the joint's current value). When stage ``k`` reaches its end the latch
 at the join engages: stage ``k`` is locked there too. It releases once the generalized
 force on stage ``k+1`` (the force its lock carries, per metre of arc) exceeds the latch
-release force; then stage ``k+1`` is freed. This is the kinematic plant's latch law
+release force; then stage ``k+1`` is freed. The latch engages once the stage's end stop
+(its joint's range limit, MuJoCo's default soft limit) has stopped it, at that value: a
+lock at the first touch of the end would stop the arm and the panel within a few
+milliseconds (peaks of 87 N measured). This is the kinematic plant's latch law
 (docs/method.md 5.1) on the mechanism's own constraint forces.
 """
 
@@ -17,6 +20,8 @@ from predforce.worlds.mujoco.mechanism import Mechanism
 
 END_TOLERANCE = 1e-4
 """A lead joint within this of its travel is at its end [rad or m]."""
+STOPPED_M_PER_S = 1e-3
+"""The latch engages once its end stop has stopped the stage (slower than this) [m/s]."""
 
 
 class LatchSequence:
@@ -61,8 +66,10 @@ class LatchSequence:
         if k + 1 >= len(stages):
             return
         if not self.latched:
-            if data.qpos[self._qpos[k]] >= stages[k].travel - END_TOLERANCE:
-                model.eq_data[self._locks[k], 0] = stages[k].travel
+            lead = data.qpos[self._qpos[k]]
+            speed = abs(data.qvel[self._dof[k]]) * stages[k].m_per_unit
+            if lead >= stages[k].travel - END_TOLERANCE and speed < STOPPED_M_PER_S:
+                model.eq_data[self._locks[k], 0] = lead
                 data.eq_active[self._locks[k]] = True
                 self.latched = True
             return
@@ -71,7 +78,11 @@ class LatchSequence:
             self.stage, self.latched = k + 1, False
 
     def pushing_force_n(self, data: mujoco.MjData, k: int) -> float:
-        """The generalized force [N] on stage ``k``'s lead joint that its lock resists."""
-        dof = self._dof[k]
-        # the constraint force on the dof is minus the applied generalized force it holds
-        return float(-data.qfrc_constraint[dof] / self.mechanism.stages[k].m_per_unit)
+        """The generalized force [N] on stage ``k``'s lead joint that its lock resists: the
+        lock's own constraint force (the dof's total constraint force would include the
+        grasp weld's, which carries the very push), per metre of arc."""
+        rows = np.flatnonzero(
+            (data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+            & (data.efc_id == self._locks[k])
+        )
+        return float(-data.efc_force[rows].sum() / self.mechanism.stages[k].m_per_unit)

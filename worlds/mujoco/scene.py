@@ -37,6 +37,10 @@ ARMATURE_KG_M2 = 0.1
 """Reflected inertia of each arm joint's motor and gearbox [kg m^2] (not in the URDFs;
 real arms' are of this order). Without it a light last link (the UR10's wrist, 1e-4 kg
 m^2) turns the impedance's damping, applied once per 1 ms control period, unstable."""
+END_STOP_TIME_CONSTANT_S = 0.05
+"""Give of the truss joints' end stops (MuJoCo ``solref`` of their range limits) [s]: a
+stage reaching its end (a latch) stops over tens of milliseconds, not in one step (with
+MuJoCo's default 0.02 s the latch's impact read 20-23 N and tripped the 20 N limit)."""
 TRUSS_BODY_MASS_KG = 0.5
 """Mass of each moving body of the truss [kg] (offloaded: it adds inertia, not weight)."""
 
@@ -175,7 +179,8 @@ def _add_truss(
         m = stage.m_per_unit
         body.add_joint(name=f"truss_lead{k}", type=kind, axis=stage.axis,
                        range=[0.0, stage.travel], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                       damping=damping_n_s_per_m * m * m, frictionloss=friction_n * m)  # fmt: skip
+                       damping=damping_n_s_per_m * m * m, frictionloss=friction_n * m,
+                       solref_limit=[END_STOP_TIME_CONSTANT_S, 1.0])  # fmt: skip
         if stage.coupled_m_per_rad != 0.0:
             body = _truss_body(body, f"truss_stage{k}_slide", pin.SE3.Identity())
             body.add_joint(name=f"truss_coupled{k}", type=mujoco.mjtJoint.mjJNT_SLIDE,
