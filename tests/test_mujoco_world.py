@@ -199,7 +199,7 @@ def test_without_mujoco_the_cli_says_how_to_install_it(
         ("hinge-panel", 0.05),  # measured 0.013 (about 2 s of wall time)
         ("sliding-mast", 0.05),  # 0.006
         pytest.param("coilable-mast", 0.05, marks=pytest.mark.slow),  # 0.018, 9 s simulated
-        # after the latch the tangent turns: 0.093 in the kinematic world too, 0.150 here
+        # after the latch the tangent turns: 0.093 in the kinematic world too, 0.141 here
         ("hinge-then-slide", 0.2),
     ],
 )
