@@ -50,6 +50,8 @@ the UR and xArm arms are velocity-controlled in reality, but the admittance does
 settle against the welded mechanism at the default command speed (README: The MuJoCo
 world), so their impedance figures here are optimistic."""
 
+NULL_SPACE_INERTIA_KG_M2 = 0.1
+"""The joint inertia the null-space posture term's damping is matched to [kg m^2]."""
 FRICTION_VELOCITY_RAD_PER_S = 0.01
 """Joint speed over which the compensation of the URDF's Coulomb friction reaches its
 full value (a smooth sign) [rad/s]."""
@@ -110,7 +112,9 @@ class ArmServo:
         zeta = gains.damping_ratio
         self._d_lin = 2.0 * zeta * math.sqrt(fp * gains.effective_mass_kg)
         self._d_ang = 2.0 * zeta * math.sqrt(k_rot * gains.effective_inertia_kg_m2)
-        self._d_null = 2.0 * zeta * math.sqrt(gains.null_stiffness_n_m_per_rad * 0.1)
+        self._d_null = 2.0 * zeta * math.sqrt(
+            gains.null_stiffness_n_m_per_rad * NULL_SPACE_INERTIA_KG_M2
+        )
         self._joint_friction = bool(np.any(robot.model.damping) or np.any(robot.model.friction))
         self._p_ref_last: np.ndarray | None = None
         self._qd_ref = np.zeros(robot.model.nv)

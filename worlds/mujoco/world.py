@@ -92,7 +92,6 @@ class MujocoWorld:
         self.p_tool, self.rotation_tool = self._fk(self.q)
         self._p_meas, self._rotation_meas = self.p_tool.copy(), self.rotation_tool.copy()
         self.state = self._read_state(0.0, 0.0)
-        self.physics_steps = 0
 
     @property
     def q_measured(self) -> np.ndarray:
@@ -150,14 +149,14 @@ class MujocoWorld:
             data.qfrc_applied[scene.arm_dof] = feed_forward
         for _ in range(self.substeps):
             mujoco.mj_step(model, data)
-        self.physics_steps += self.substeps
         self.latches.update(model, data)
         self._p_meas, self._rotation_meas = self._fk(data.qpos[scene.arm_qpos])
         self.force_n, self.torque_n_m = self.wrist.read(data, self._p_meas)
         self.state = self._read_state(s_before, dt_s)
 
     def _read_state(self, s_before: float, dt_s: float) -> PlantState:
-        """The mechanism's truth: ``s`` from its lead joints, the point on the true path."""
+        """The mechanism's truth: ``s`` from its lead joints, the point on the true path
+        (its generalized and normal forces are the wrist reading's, on the true tangent)."""
         leads = self.data.qpos[self.scene.lead_qpos]
         length = self.path.length_m
         s = min(max(self.mechanism.s_of(leads), 0.0), length)
