@@ -182,6 +182,19 @@ def test_one_scenario_file_runs_in_either_world_from_the_cli(world: str, tmp_pat
     assert metrics["progress"] > 0.02  # the panel moved: 0.3 s at about 45 mm/s
 
 
+def test_the_viewer_is_handed_the_arm_where_the_encoders_put_it() -> None:
+    """A viewer draws the dynamic arm (the encoders' joints), not the reference joints the
+    QP works on and the log records; the tool of the drawn arm is on the true path."""
+    drawn = []
+    scenario = load_scenario("hinge-panel").with_overrides(world="mujoco", duration_s=0.5)
+    result = simulate(scenario, observer=drawn.append)
+    last, robot = drawn[-1], result.robot
+    q_ref = np.array([result.log.column(f"q{i}")[-1] for i in range(robot.nq)])
+    assert not np.allclose(last.q, q_ref, atol=1e-4)
+    tool = robot.tool_pose(last.q).translation
+    np.testing.assert_allclose(tool, result.true_path.point(last.s_m), atol=5e-4)
+
+
 def test_without_mujoco_the_cli_says_how_to_install_it(
     monkeypatch: pytest.MonkeyPatch, tmp_path: object, capsys: pytest.CaptureFixture[str]
 ) -> None:
