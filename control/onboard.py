@@ -175,6 +175,7 @@ class OnboardLoop:
         self._target = CommandTarget(p_tool, rotation_tool, self.initial_tangent, False)
         self._force, self._torque = np.zeros(3), np.zeros(3)
         self._qp_ok = True
+        self.arm.reset_motion()  # the arm starts at rest
         self._arm_follows = True  # the arm's command is the on-board source's (no action)
         # The command in force (echoed in telemetry): its stamp, position and orientation.
         self._command_in_force = (-self.dt_s, p_tool.copy(), rotation_tool.copy())

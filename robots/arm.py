@@ -80,9 +80,13 @@ SPEC_KEYS: tuple[str, ...] = (
     "q_home",
     "velocity_limit_rad_per_s",
     "acceleration_limit_rad_per_s2",
+    "jerk_limit_rad_per_s3",
     "name",
 )
 """Keys of the mapping form of a scenario's ``robot`` field."""
+
+_DERIVATIVE_LIMITS: tuple[str, str] = ("acceleration_limit_rad_per_s2", "jerk_limit_rad_per_s3")
+"""The spec keys of the limits on the joints' acceleration and jerk (none by default)."""
 
 LimitOverride = float | Mapping[str, float] | None
 """A limit override: one number for every joint, ``{joint name: value}``, or None."""
@@ -142,7 +146,8 @@ class ArmSpec:
         q_home: home configuration by joint name [rad or m]; others at their neutral value.
         velocity_limit_rad_per_s: override of the URDF speed limits (one number or by name).
         acceleration_limit_rad_per_s2: joint acceleration limits (one number or by name);
-            none by default.
+            none by default (the presets carry their makers' figures).
+        jerk_limit_rad_per_s3: joint jerk limits (one number or by name); none by default.
         name: the arm's name in records; default the source's name.
         field_name: the field errors name (``robot``); not part of the description.
     """
@@ -156,6 +161,7 @@ class ArmSpec:
     q_home: Mapping[str, float] = field(default_factory=dict)
     velocity_limit_rad_per_s: LimitOverride = None
     acceleration_limit_rad_per_s2: LimitOverride = None
+    jerk_limit_rad_per_s3: LimitOverride = None
     name: str | None = None
     field_name: str = field(default="robot", compare=False, repr=False)
 
@@ -186,7 +192,7 @@ class ArmSpec:
         setter(self, "package_dirs", _check_name_list(self.package_dirs, f"{f}.package_dirs"))
         setter(self, "locked_joints", _check_name_list(self.locked_joints, f"{f}.locked_joints"))
         setter(self, "q_home", _check_joint_values(self.q_home, f"{f}.q_home", positive=False))
-        for key in ("velocity_limit_rad_per_s", "acceleration_limit_rad_per_s2"):
+        for key in ("velocity_limit_rad_per_s", *_DERIVATIVE_LIMITS):
             setter(self, key, _check_limit(getattr(self, key), f"{f}.{key}"))
 
     @classmethod
@@ -255,35 +261,54 @@ _UR_JOINTS = (
     "wrist_3_joint",
 )
 
+_PANDA_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
+_XARM7_JOINTS = tuple(f"joint{i}" for i in range(1, 8))
+
+# Franka Emika, "Robot and interface specifications" (FCI documentation, limits of the arm
+# for joint-space motion generators): ddq_max and dddq_max per joint.
+_PANDA_ACCELERATION_RAD_PER_S2 = _named(_PANDA_JOINTS, (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0))
+_PANDA_JERK_RAD_PER_S3 = _named(
+    _PANDA_JOINTS, (7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0)
+)
+# Universal Robots publish no joint acceleration limit (the arm is limited by torque); their
+# own MoveIt configuration (Universal_Robots_ROS2_Driver, ur_moveit_config joint_limits.yaml)
+# uses 5 rad/s^2 on every joint, the figure taken here. No jerk figure is published.
+_UR_ACCELERATION_RAD_PER_S2 = 5.0
+# UFACTORY, "Guide to run robotic arm at the maximum speed" (xArm series, firmware 2.0):
+# joint motion acceleration up to 1146 deg/s^2 and jerk up to 28647 deg/s^3.
+_XARM_ACCELERATION_RAD_PER_S2 = math.radians(1146.0)
+_XARM_JERK_RAD_PER_S3 = math.radians(28647.0)
+
 PRESETS: dict[str, ArmSpec] = {
     "panda": ArmSpec(
         example_robot_data="panda",
         tool_frame="panda_hand_tcp",
         locked_joints=("panda_finger_joint1", "panda_finger_joint2"),
-        q_home=_named(
-            [f"panda_joint{i}" for i in range(1, 8)],
-            (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785),
-        ),
+        q_home=_named(_PANDA_JOINTS, (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)),
+        acceleration_limit_rad_per_s2=_PANDA_ACCELERATION_RAD_PER_S2,
+        jerk_limit_rad_per_s3=_PANDA_JERK_RAD_PER_S3,
         name="panda",
     ),
     "ur5": ArmSpec(
         example_robot_data="ur5",
         tool_frame="tool0",
         q_home=_named(_UR_JOINTS, (-0.245, -1.685, 1.757, -1.643, -1.571, 0.0)),
+        acceleration_limit_rad_per_s2=_UR_ACCELERATION_RAD_PER_S2,
         name="ur5",
     ),
     "ur10": ArmSpec(
         example_robot_data="ur10",
         tool_frame="tool0",
         q_home=_named(_UR_JOINTS, (-0.334, -1.888, 2.183, -1.865, -1.571, 0.0)),
+        acceleration_limit_rad_per_s2=_UR_ACCELERATION_RAD_PER_S2,
         name="ur10",
     ),
     "xarm7": ArmSpec(
         example_robot_data="xarm7",
         tool_frame="link_eef",
-        q_home=_named(
-            [f"joint{i}" for i in range(1, 8)], (0.0, -0.075, 0.0, 1.085, 0.0, 1.16, 0.0)
-        ),
+        q_home=_named(_XARM7_JOINTS, (0.0, -0.075, 0.0, 1.085, 0.0, 1.16, 0.0)),
+        acceleration_limit_rad_per_s2=_XARM_ACCELERATION_RAD_PER_S2,
+        jerk_limit_rad_per_s3=_XARM_JERK_RAD_PER_S3,
         name="xarm7",
     ),
 }
@@ -372,6 +397,7 @@ class Robot:
         dof_q_min: lower position limit of each velocity dof (nv,); -inf where none.
         dof_q_max: upper position limit of each velocity dof (nv,); +inf where none.
         a_max: joint acceleration limits (nv,) [rad/s^2]; +inf where none (the default).
+        j_max: joint jerk limits (nv,) [rad/s^3]; +inf where none (the default).
         spec: the description the arm was built from.
     """
 
@@ -395,6 +421,7 @@ class Robot:
     dof_q_min: np.ndarray = field(default_factory=lambda: np.zeros(0))
     dof_q_max: np.ndarray = field(default_factory=lambda: np.zeros(0))
     a_max: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    j_max: np.ndarray = field(default_factory=lambda: np.zeros(0))
     spec: ArmSpec | None = None
 
     def tool_pose(self, q: np.ndarray) -> pin.SE3:
@@ -746,10 +773,9 @@ def build_arm(spec: ArmSpec, base_pose: pin.SE3 | None = None) -> Robot:
     q_home = _home(model, spec, joint_names, dof_index, dof_lower, dof_upper)
     v_max = _velocity_limits(model)
     _apply_override(v_max, spec.velocity_limit_rad_per_s, model, f"{f}.velocity_limit_rad_per_s")
-    a_max = np.full(model.nv, np.inf)
-    _apply_override(
-        a_max, spec.acceleration_limit_rad_per_s2, model, f"{f}.acceleration_limit_rad_per_s2"
-    )
+    a_max, j_max = np.full(model.nv, np.inf), np.full(model.nv, np.inf)
+    for values, key in zip((a_max, j_max), _DERIVATIVE_LIMITS, strict=True):
+        _apply_override(values, getattr(spec, key), model, f"{f}.{key}")
     q_min, q_max = _configuration_limits(model, dof_index, dof_lower, dof_upper)
     return Robot(
         name=spec.label,
@@ -772,6 +798,7 @@ def build_arm(spec: ArmSpec, base_pose: pin.SE3 | None = None) -> Robot:
         dof_q_min=dof_lower,
         dof_q_max=dof_upper,
         a_max=a_max,
+        j_max=j_max,
         spec=spec,
     )
 

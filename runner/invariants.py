@@ -11,10 +11,13 @@ joint_speed         ``|q_k - q_{k-1}| / dt_s`` within the joint speed limits (pe
                     velocity dof: a continuous joint's angle step, wrapped)
 command_step        the command sent (``cmd_*``) moves by no more than the rate limit
                     (speed x dt_s) per cycle, whatever the source and across switches
+joint_acceleration  ``|q_{k+1} - 2 q_k + q_{k-1}| / dt_s^2`` within the arm's acceleration
+                    limits (per velocity dof), for an arm that has them (``Robot.a_max``)
 force_limit         supervised runs: ``|F|`` above the supervisor's force limit for no
                     more consecutive cycles than its reaction needs: the way back to zero
-                    force at the rate limit (in auto and manual the supervisor acts on
-                    board; in hybrid on the ground, plus the delay there and back)
+                    force at the rate limit and within the acceleration the arm's joints
+                    allow the tool (in auto and manual the supervisor acts on board; in
+                    hybrid on the ground, plus the delay there and back)
 =================== ===================================================================
 
 :func:`check_invariants` checks a :class:`~predforce.simulation.RunResult` in memory,
@@ -32,6 +35,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from predforce.control.qp.controller import tool_acceleration_capability
 from predforce.control.supervisor import supervisor_limits
 from predforce.errors import ConfigError
 from predforce.logschema import LogTable, log_columns
@@ -48,6 +52,10 @@ LIMIT_TOLERANCE_RAD = 1e-9
 """Tolerance of the joint limit check [rad]."""
 REACTION_MARGIN_CYCLES = 5
 """Cycles allowed on top of the computed reaction time of the force limit."""
+REACTION_RAMP_FACTOR = 1.25
+"""Share added to an accelerating arm's reaction time for its jerk-limited ramps."""
+ACCELERATION_TOLERANCE = 1e-6
+"""Relative tolerance of the acceleration check (QP solver accuracy)."""
 FILE_TOLERANCE = 1e-9
 """Relative rounding of a number read back from log.csv (10 significant digits)."""
 
@@ -128,6 +136,7 @@ def check_log(
         np.concatenate(([False], np.any(speed > speed_limit, axis=1))),
         "a joint faster than its speed limit",
     )
+    _check_acceleration(robot, q, log["t"], dt_s, limit_tolerance, first)
     max_step_m = scenario.max_command_speed_m_per_s * dt_s
     command = log.vector("cmd")
     step = np.linalg.norm(np.diff(command, axis=0), axis=1)
@@ -135,12 +144,39 @@ def check_log(
     too_far = step > max_step_m * (1 + SPEED_TOLERANCE) + step_tolerance
     first("command_step", np.concatenate(([False], too_far)), f"a step above {max_step_m:g} m")
     if scenario.mode == "hybrid" or (scenario.supervised and scenario.mode in ("auto", "manual")):
-        _check_force_limit(scenario, log, first)
+        _check_force_limit(scenario, robot, log, first)
     return violations
 
 
+def _check_acceleration(
+    robot: Robot,
+    q: np.ndarray,
+    t_s: np.ndarray,
+    dt_s: float,
+    limit_tolerance: float,
+    first: Callable[[str, np.ndarray, str], None],
+) -> None:
+    """Joint accelerations from the steps between consecutive logged joint positions, over
+    their logged times (a lost row is the clock's fault, not a jump of the joints)."""
+    a_max = robot.a_max
+    if a_max.shape != (robot.nv,) or not np.isfinite(a_max).any() or len(q) < 3:
+        return
+    step_s = np.maximum(np.diff(t_s), dt_s)[:, None]
+    velocity = robot.dof_steps(q) / step_s
+    acceleration = np.abs(np.diff(velocity, axis=0)) / (0.5 * (step_s[1:] + step_s[:-1]))
+    allowed = a_max * (1 + ACCELERATION_TOLERANCE) + 4 * limit_tolerance / (dt_s * dt_s)
+    first(
+        "joint_acceleration",
+        np.concatenate(([False, False], np.any(acceleration > allowed, axis=1))),
+        "a joint accelerating beyond its limit",
+    )
+
+
 def _check_force_limit(
-    scenario: Scenario, log: LogTable, first: Callable[[str, np.ndarray, str], None]
+    scenario: Scenario,
+    robot: Robot,
+    log: LogTable,
+    first: Callable[[str, np.ndarray, str], None],
 ) -> None:
     limit_n = supervisor_limits(
         scenario.supervisor_profile, force_limit_n=scenario.force_limit_n
@@ -158,15 +194,32 @@ def _check_force_limit(
         if scenario.mode == "hybrid"
         else 0
     )
-    max_step_m = scenario.max_command_speed_m_per_s * scenario.dt_s
     too_long = np.zeros(len(force), dtype=bool)
+    forces, joints = log.vector("f"), log.joints
     for start, end in zip(starts, ends, strict=True):
         peak_n = float(force[start:end].max())
+        retreat_m = peak_n / scenario.stiffness_n_per_m
+        acceleration = tool_acceleration_capability(robot, joints[start], -forces[start])
         allowed = (
             delay_cycles
-            + math.ceil(peak_n / scenario.stiffness_n_per_m / max_step_m)
+            + math.ceil(
+                _travel_time_s(retreat_m, scenario.max_command_speed_m_per_s, acceleration)
+                / scenario.dt_s
+            )
             + REACTION_MARGIN_CYCLES
         )
         if end - start > allowed:
             too_long[start + allowed] = True
     first("force_limit", too_long, f"|F| above {limit_n:g} N longer than the reaction needs")
+
+
+def _travel_time_s(distance_m: float, speed_m_per_s: float, acceleration_m_per_s2: float) -> float:
+    """Time to cover a distance from rest to rest at most at ``speed`` and accelerating and
+    braking at ``acceleration`` (plus :data:`REACTION_RAMP_FACTOR` for the jerk ramps)."""
+    if not math.isfinite(acceleration_m_per_s2):
+        return distance_m / speed_m_per_s
+    if distance_m >= speed_m_per_s**2 / acceleration_m_per_s2:  # reaches full speed
+        time_s = distance_m / speed_m_per_s + speed_m_per_s / acceleration_m_per_s2
+    else:
+        time_s = 2.0 * math.sqrt(distance_m / acceleration_m_per_s2)
+    return time_s * REACTION_RAMP_FACTOR

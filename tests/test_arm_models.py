@@ -174,7 +174,23 @@ def test_presets_match_the_table(name: str) -> None:
     assert np.array_equal(robot.q_max, model.upperPositionLimit)
     assert np.array_equal(robot.dof_q_min, robot.q_min)
     assert np.array_equal(robot.dof_q_index, np.arange(nq))
-    assert np.all(np.isinf(robot.a_max))
+    acceleration, jerk = DATA_SHEET_LIMITS[name]
+    assert robot.a_max == pytest.approx(acceleration, rel=1e-12)
+    assert robot.j_max == pytest.approx(jerk, rel=1e-12)
+
+
+DATA_SHEET_LIMITS = {
+    # Franka's FCI limits of ddq and dddq per joint.
+    "panda": (
+        [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0],
+        [7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0],
+    ),
+    # UR's own MoveIt figure; no jerk figure published.
+    "ur5": ([5.0] * 6, [np.inf] * 6),
+    "ur10": ([5.0] * 6, [np.inf] * 6),
+    # UFACTORY: 1146 deg/s^2 and 28647 deg/s^3.
+    "xarm7": ([1146.0 * np.pi / 180.0] * 7, [28647.0 * np.pi / 180.0] * 7),
+}
 
 
 @pytest.mark.parametrize("name", ROBOT_NAMES)

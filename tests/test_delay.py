@@ -148,7 +148,8 @@ def test_compensated_ground_loop_is_bounded_and_fast_at_one_second() -> None:
 @pytest.mark.parametrize("compensate", [False, True])
 @pytest.mark.parametrize("mode", ["auto", "manual"])
 def test_delayed_run_pairs_pt_with_the_pc_in_force(mode: str, compensate: bool) -> None:
-    """dm = Pc(stamp) - Pt(t_m): the Pc in force at t_m is the logged Pc one cycle earlier."""
+    """dm = Pc(stamp) - Pt(t_m): the Pc in force at t_m is the arm's command logged one cycle
+    earlier (``cmd_*``; the tool ``pc_*`` follows it within the arm's acceleration limits)."""
     delay_s = 0.1
     scenario = load_scenario("hinge-panel").with_overrides(
         mode=mode, delay_s=delay_s, duration_s=2.0, delay_compensation=compensate
@@ -160,10 +161,11 @@ def test_delayed_run_pairs_pt_with_the_pc_in_force(mode: str, compensate: bool) 
     np.testing.assert_allclose((t - t_meas)[late], delay_s, atol=1e-9)
     pt = np.column_stack([col(f"pt_{a}") for a in "xyz"])
     pc = np.column_stack([col(f"pc_{a}") for a in "xyz"])
+    cmd = np.column_stack([col(f"cmd_{a}") for a in "xyz"])
     dm = np.column_stack([col(f"dm_{a}") for a in "xyz"])
     index = np.rint(t_meas / scenario.dt_s).astype(int)
     rows = np.nonzero(late)[0]
-    expected = pc[index[rows] - 1] - pt[index[rows]]
+    expected = cmd[index[rows] - 1] - pt[index[rows]]
     np.testing.assert_allclose(dm[rows], expected, atol=2e-5)
     moving = np.linalg.norm(pc[rows] - pc[index[rows] - 1], axis=1) > 1e-3
     assert moving.any(), "the command must move during the delay for the test to bite"

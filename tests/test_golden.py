@@ -9,22 +9,25 @@ measured with the default scenario files (dt 1 ms, stop on completion), target 1
 scenario                mode         normal      tangent err  duration  peak    completed
                                      ratio       ratio        [s]       [N]
 ======================  ===========  ==========  ===========  ========  ======  =========
-hinge-panel             auto         0.00123     0.000412     7.618     10.00   yes
-hinge-panel-vertical    auto         0.00302     0.00209      4.613     10.04   yes
-hinge-panel-tilted      model-based  1.662       0.0551       8.141     25.27   yes
-sliding-mast            auto         0.000372    0.000233     6.612     10.00   yes
-coilable-mast           auto         0.00403     0.000641     8.936     10.01   yes
-spline-track            auto         0.0240      0.000872     12.024    10.00   yes
-hinge-then-slide        auto         0.0932      0.0181       7.762     10.00   yes
-hinge-then-slide        hybrid       0.1056      0.0426       8.274     11.51   yes
-hinge-panel             manual       0.1204      0.0535       13.078    12.44   yes
-hinge-panel-tilted      auto         0.00124     0.000416     7.618     10.00   yes
+hinge-panel             auto         1.07e-05    4.2e-06      7.660     10.00   yes
+hinge-panel-vertical    auto         0.00305     5.5e-05      4.638     10.68   yes
+hinge-panel-tilted      model-based  1.647       0.135        9.305     24.91   yes
+sliding-mast            auto         4.0e-06     2.4e-06      6.633     10.00   yes
+coilable-mast           auto         0.00321     0.000130     8.970     10.01   yes
+spline-track            auto         0.0244      0.000779     12.043    10.03   yes
+hinge-then-slide        auto         0.0955      0.0186       7.806     10.12   yes
+hinge-then-slide        hybrid       0.1105      0.0455       8.283     11.51   yes
+hinge-panel             manual       0.1210      0.0536       13.072    12.44   yes
+hinge-panel-tilted      auto         1.84e-05    4.75e-05     7.660     10.01   yes
 ======================  ===========  ==========  ===========  ========  ======  =========
 
+On the Panda with Franka's acceleration and jerk limits (the tool lags its command
+gracefully where they bind); the posture acts in the task's null space, so in auto the
+tool holds its target to within a few um and the normal force is a few mN.
 (normal ratio = RMS force across the true path / |Fd|; tangent error ratio = RMS of
 (F.T* - |Fd|) / |Fd|, both over the working window; manual is the assisted operator model.)
-On the tilted hinge the model-based baseline leaves about 1300 times the cross-path force
-of the predictive-force method: the method's point.
+On the tilted hinge the model-based baseline leaves about 90,000 times the cross-path
+force of the predictive-force method: the method's point.
 
 Bounds: the ratios at most twice the figure, with a floor of 0.001 (0.01 N at 10 N: the
 noise-free runs are not required to reproduce figures that small to within 2x); the
@@ -59,16 +62,16 @@ class Golden(NamedTuple):
 
 GOLDEN: dict[tuple[str, str | None], Golden] = {
     # (scenario, mode override or None for the scenario's own mode)
-    ("hinge-panel", None): Golden(0.001228, 0.000412, 7.618, 9.999),
-    ("hinge-panel-vertical", None): Golden(0.003021, 0.002089, 4.613, 10.035),
-    ("hinge-panel-tilted", None): Golden(1.6625, 0.05511, 8.141, 25.273),
-    ("sliding-mast", None): Golden(0.000372, 0.000233, 6.612, 10.004),
-    ("coilable-mast", None): Golden(0.004032, 0.000641, 8.936, 10.009),
-    ("spline-track", None): Golden(0.02404, 0.000872, 12.024, 10.005),
-    ("hinge-then-slide", None): Golden(0.09320, 0.01809, 7.762, 10.003),
-    ("hinge-then-slide", "hybrid"): Golden(0.10563, 0.04257, 8.274, 11.506),
-    ("hinge-panel", "manual"): Golden(0.12043, 0.05351, 13.078, 12.440),
-    ("hinge-panel-tilted", "auto"): Golden(0.001238, 0.000416, 7.618, 9.999),
+    ("hinge-panel", None): Golden(1.067e-05, 4.208e-06, 7.660, 10.000),
+    ("hinge-panel-vertical", None): Golden(0.003053, 5.487e-05, 4.638, 10.679),
+    ("hinge-panel-tilted", None): Golden(1.647, 0.1350, 9.305, 24.905),
+    ("sliding-mast", None): Golden(4.049e-06, 2.424e-06, 6.633, 10.000),
+    ("coilable-mast", None): Golden(0.003213, 0.0001302, 8.970, 10.010),
+    ("spline-track", None): Golden(0.02438, 0.0007791, 12.043, 10.029),
+    ("hinge-then-slide", None): Golden(0.09549, 0.01855, 7.806, 10.115),
+    ("hinge-then-slide", "hybrid"): Golden(0.1105, 0.04546, 8.283, 11.511),
+    ("hinge-panel", "manual"): Golden(0.1210, 0.05356, 13.072, 12.443),
+    ("hinge-panel-tilted", "auto"): Golden(1.839e-05, 4.752e-05, 7.660, 10.009),
 }
 OWN_MODES = {
     "hinge-panel": "auto",

@@ -43,24 +43,36 @@ def _broken(numeric: np.ndarray, how: str, robot: Robot) -> np.ndarray:
         bad[k, _column("fy")] = math.nan
     elif how == "cycle_clock":
         bad = np.delete(bad, k, axis=0)  # a lost row
-    elif how == "joint_limits":  # the joint nearest a limit drifts past it at 0.9 v_max
+    elif how == "joint_limits":  # the joint nearest a limit drifts past it
         q = bad[:, _column("q0") : _column("q0") + robot.nq]
         margin = np.minimum(q[k] - robot.q_min, robot.q_max - q[k])
         j = int(np.argmin(margin))
         toward = 1.0 if robot.q_max[j] - q[k, j] < q[k, j] - robot.q_min[j] else -1.0
-        ramp = 0.9 * robot.v_max[j] * SCENARIO.dt_s * np.arange(len(bad) - k)
-        assert ramp[-1] > margin[j] + 0.01  # the drift does cross the limit
-        q[k:, j] += toward * ramp
+        # speeding up just within its acceleration limit to 0.9 v_max: only the limit breaks
+        cycles = np.arange(len(bad) - k)
+        speed = np.minimum(0.99 * robot.a_max[j] * SCENARIO.dt_s * cycles, 0.9 * robot.v_max[j])
+        q[k:, j] += toward * np.cumsum(speed) * SCENARIO.dt_s
+        assert ((q[:, j] < robot.q_min[j]) | (q[:, j] > robot.q_max[j])).any()  # it crosses
     elif how == "joint_speed":
         bad[k:, _column("q1")] += 0.01  # a 0.01 rad jump in one cycle: 10 rad/s
     elif how == "command_step":
         bad[k:, _column("cmd_x")] += 0.001  # 1 mm in one cycle, 4 x the rate limit
+    elif how == "joint_acceleration":  # a 0.1 mm-rad blip: 0.1 rad/s, 100 rad/s^2
+        bad[k, _column("q2")] += 1e-4
     elif how == "force_limit":
-        bad[k : k + 200, _column("fx")] = 30.0  # 200 cycles above 20 N
+        bad[k : k + 400, _column("fx")] = 30.0  # 400 cycles above 20 N
     return bad
 
 
-INVARIANTS = ("finite", "cycle_clock", "joint_limits", "joint_speed", "command_step", "force_limit")
+INVARIANTS = (
+    "finite",
+    "cycle_clock",
+    "joint_limits",
+    "joint_speed",
+    "joint_acceleration",
+    "command_step",
+    "force_limit",
+)
 
 
 def test_a_good_run_keeps_every_invariant(run: tuple[RunResult, Path]) -> None:
@@ -77,7 +89,9 @@ def test_each_broken_invariant_is_reported_where_it_breaks(
     result, _ = run
     bad = _broken(result.log.numeric, how, result.robot)
     violations = check_log(result.scenario, result.robot, LogTable(result.log.columns, bad))
-    assert [v.invariant for v in violations] == [how]
+    # A joint that jumps in one cycle also jumps in speed from one cycle to the next.
+    also = ["joint_acceleration"] if how == "joint_speed" else []
+    assert [v.invariant for v in violations] == [how, *also]
     assert violations[0].cycle >= 500 - (how == "joint_speed")
 
 

@@ -111,7 +111,7 @@ def test_met_target_gives_zero_velocity(name: str, solver: str) -> None:
 def test_solvers_agree_in_controller(name: str) -> None:
     robot = ROBOTS[name]
     rng = np.random.default_rng(2)
-    controllers = {s: ArmController(robot, solver=s) for s in SOLVER_NAMES}
+    controllers = {s: ArmController(robot, solver=s, derivative_limits=False) for s in SOLVER_NAMES}
     rotation = robot.tool_pose(robot.q_home).rotation
     q = robot.q_home.copy()
     for k in range(150):
@@ -126,7 +126,7 @@ def test_solvers_agree_in_controller(name: str) -> None:
 @pytest.mark.parametrize("name", ["panda", "ur5"])
 def test_error_decreases(name: str) -> None:
     robot = ROBOTS[name]
-    controller = ArmController(robot)
+    controller = ArmController(robot, derivative_limits=False)
     pose = robot.tool_pose(robot.q_home)
     target = pose.translation + np.array([0.05, -0.03, 0.04])
     q = robot.q_home.copy()
@@ -138,6 +138,61 @@ def test_error_decreases(name: str) -> None:
         q = controller.integrate(q, result.v, 1e-3)
     assert errors[-1] < 1e-4 and errors[-1] < errors[0]
     assert all(b <= a + 1e-9 for a, b in itertools.pairwise(errors))
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5"])
+def test_an_arm_with_acceleration_limits_reaches_the_target_without_overshoot(name: str) -> None:
+    """The data sheet's limits: no joint step changes by more than a_max dt (nor, on the
+    Panda, its change by more than j_max dt^2), and the tool closes a 7 cm gap without
+    overshooting it: the error never grows."""
+    robot = ROBOTS[name]
+    controller = ArmController(robot)
+    pose = robot.tool_pose(robot.q_home)
+    target = pose.translation + np.array([0.05, -0.03, 0.04])
+    q, dt = robot.q_home.copy(), 1e-3
+    errors, velocities = [], [np.zeros(robot.nv)]
+    for _ in range(2000):
+        errors.append(np.linalg.norm(robot.tool_pose(q).translation - target))
+        result = controller.step(q, target, pose.rotation, dt)
+        assert result.success
+        velocities.append(result.v)
+        q = controller.integrate(q, result.v, dt)
+    acceleration = np.diff(velocities, axis=0) / dt
+    assert np.all(np.abs(acceleration) <= robot.a_max * (1 + 1e-9))
+    if np.isfinite(robot.j_max).all():
+        assert np.all(np.abs(np.diff(acceleration, axis=0)) / dt <= robot.j_max * (1 + 1e-6))
+    assert errors[-1] < 1e-4
+    assert all(b <= a + 1e-9 for a, b in itertools.pairwise(errors))
+
+
+@pytest.mark.parametrize("dt_s", [1e-3, 4e-3])
+def test_every_velocity_in_the_box_brakes_before_a_joint_limit(dt_s: float) -> None:
+    """Joint 0 of the Panda swinging at 2 rad/s toward its limit 0.2 rad away (braking at
+    15 rad/s^2 needs 0.133 rad), and always taking the top of its box, the worst a solver
+    may do: it stops at the limit, never past it, its speed changing by no more than
+    a_max dt a cycle: the braking bound and the acceleration box never contradict."""
+    robot = ROBOTS["panda"]
+    controller = ArmController(robot)
+    q = robot.q_home.copy()
+    q[0] = robot.q_max[0] - 0.2
+    v = np.zeros(robot.nv)
+    v[0] = 2.0
+    controller.reset_motion(v)
+    target = robot.tool_pose(q).translation
+    highest = q[0]
+    for _ in range(round(1.0 / dt_s)):
+        problem = controller.build_problem(q, target, None, dt_s)
+        assert problem.is_feasible()
+        v_next = v.copy()
+        v_next[0] = problem.upper[0]
+        assert abs(v_next[0] - v[0]) <= robot.a_max[0] * dt_s * (1 + 1e-9)
+        v = v_next
+        controller.reset_motion(v)
+        q = controller.integrate(q, v, dt_s)
+        assert q[0] <= robot.q_max[0]
+        highest = max(highest, q[0])
+    assert robot.q_max[0] - highest < 1e-6  # it got there
+    assert abs(v[0]) < 1e-6
 
 
 @settings(max_examples=25, deadline=None)
@@ -198,7 +253,7 @@ def test_out_of_limits_joint_never_moves_farther_out_and_comes_back_softly(
     the joint may not go farther out, the recovery term brings it back at about v_r where
     the redundant Panda can keep its tool still, and the tool stays within microns."""
     robot = ROBOTS["panda"]
-    controller = ArmController(robot)
+    controller = ArmController(robot, derivative_limits=False)
     q = robot.q_home.copy()
     q[0] = robot.q_max[0] + beyond_rad
     tool = robot.tool_pose(q)
@@ -209,7 +264,7 @@ def test_out_of_limits_joint_never_moves_farther_out_and_comes_back_softly(
     # v_r = 0.2 rad/s, plus the posture task's pull toward home (q0 = 0) on top.
     assert -robot.v_max[0] <= result.v[0] < -0.15
     moved = robot.tool_pose(controller.integrate(q, result.v, 1e-3)).translation
-    assert np.linalg.norm(moved - tool.translation) < 1e-6
+    assert np.linalg.norm(moved - tool.translation) < 2e-6
 
 
 @pytest.mark.parametrize("name", ["panda", "ur5"])

@@ -282,10 +282,11 @@ def test_command_step_within_rate_limit(physics_runs: dict[str, RunResult], name
 
 
 def test_rate_limit_is_binding_on_default(default_run: RunResult) -> None:
-    """The check above is not vacuous: the command does run at its limit on the approach."""
+    """The check above is not vacuous: the arm's command does run at its limit on the
+    approach (the tool follows it within the arm's acceleration limits)."""
     scenario = default_run.scenario
     limit_m = scenario.max_command_speed_m_per_s * scenario.dt_s
-    steps = np.linalg.norm(np.diff(_rows(default_run)["pc"], axis=0), axis=1)
+    steps = np.linalg.norm(np.diff(default_run.log.table.vector("cmd"), axis=0), axis=1)
     assert steps.max() >= 0.99 * limit_m
 
 

@@ -63,7 +63,7 @@ def test_a_jam() -> None:
         " jam_at_s_m=0.02 (fault injection): the force along the path is 10 N but nothing"
         " moves past it"
     )
-    assert metrics["stalled_at_s"] == pytest.approx(0.45, abs=0.02)
+    assert metrics["stalled_at_s"] == pytest.approx(0.50, abs=0.02)
 
 
 def test_a_supervisor_that_keeps_relaxing() -> None:
@@ -155,7 +155,7 @@ def test_the_checkpoint_record_has_the_stall_keys(tmp_path: Path) -> None:
     ).provisional(log)
     assert record["checkpoint"] is True
     assert "jammed at jam_at_s_m=0.02" in record["stall_reason"]
-    assert record["stalled_at_s"] == pytest.approx(0.45, abs=0.02)
+    assert record["stalled_at_s"] == pytest.approx(0.50, abs=0.02)
 
 
 # ----------------------------------------------------------------------------- on logs

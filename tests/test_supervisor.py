@@ -40,8 +40,22 @@ from predforce.control.supervisor import (
 )
 from predforce.control.switch import SwitchState
 from predforce.errors import ConfigError
+from predforce.invariants import check_invariants
+from predforce.robots.arm import PRESETS
 from predforce.scenario import load_scenario, scenario_from_dict, scenario_to_dict
 from predforce.simulation import SimulatedSystem, simulate
+
+# The Panda without its acceleration and jerk limits: its tool follows the arm's command
+# within the cycle, so the supervisor's reactions on the command show one for one in the
+# force. The limited arm's reaction is tested on its own (test_relax_on_the_real_arm...).
+IDEAL_PANDA = {
+    **{
+        key: value
+        for key, value in PRESETS["panda"].to_dict().items()
+        if key not in ("acceleration_limit_rad_per_s2", "jerk_limit_rad_per_s3")
+    },
+    "name": "panda-without-acceleration-limits",
+}
 
 Q_MIN, Q_MAX = -np.ones(3), np.ones(3)
 
@@ -301,7 +315,7 @@ class _LetGo(_Pusher):
 def _jammed(mode: str, duration_s: float = 0.6):
     """The truss jammed at the start and a target (30 N) above the 20 N force limit."""
     scenario = load_scenario().with_overrides(
-        mode=mode, duration_s=duration_s, jam_at_s_m=0.0, target_force_n=30.0
+        mode=mode, duration_s=duration_s, jam_at_s_m=0.0, target_force_n=30.0, robot=IDEAL_PANDA
     )
     return scenario
 
@@ -335,6 +349,8 @@ def test_relax_drives_the_command_to_pt_at_the_rate_limit_and_drops_the_force(mo
         # The generator pushes again after each release; every push is relaxed the same way.
         assert len(relax) >= 5
         for start, stop in relax[1:]:
+            if stop == len(force):  # cut by the end of the run
+                continue
             assert stop - start <= reaction_cycles and force[stop - 1] < RELEASE_N
     else:
         # Hybrid hands the switch to MANUAL; the operator lets go: the force stays below
@@ -346,16 +362,40 @@ def test_relax_drives_the_command_to_pt_at_the_rate_limit_and_drops_the_force(mo
         _assert_held(result, end + 1, len(force))
 
 
+def test_relax_on_the_real_arm_backs_off_within_its_acceleration_limits() -> None:
+    """The Panda with Franka's limits: the command still heads for Pt at the rate limit,
+    the tool follows as fast as the joints allow, the force is back under the release
+    level within the reaction time the invariants allow, and no joint is asked for more
+    than its acceleration limit."""
+    scenario = _jammed("auto").with_overrides(robot="panda")
+    result = simulate(scenario)
+    assert check_invariants(result) == []
+    force = _force(result)
+    relax = _episodes(result.log.column("sup_action") == Action.RELAX)
+    first, end = relax[0]
+    gap = np.linalg.norm(_command(result) - _columns(result, "pt_x", "pt_y", "pt_z"), axis=1)
+    max_step = scenario.max_command_speed_m_per_s * scenario.dt_s
+    closing = np.diff(gap[first - 1 : end])
+    moving = closing < -1e-12
+    np.testing.assert_allclose(closing[moving], -max_step, rtol=1e-6)
+    assert force[end - 1] < RELEASE_N
+    # Measured: 24.2 N at the peak (the arm brakes before it backs off), 120 cycles to
+    # release (the ideal arm: 20.5 N and 32 cycles).
+    assert FORCE_LIMIT_N < force.max() <= 26.0
+    assert end - first <= 160
+
+
 def test_relax_caps_the_force_at_a_low_limit_in_auto() -> None:
     """A supervisor limit of 4 N under the 10 N target: the arm never pushes harder."""
-    scenario = load_scenario().with_overrides(duration_s=0.5, force_limit_n=4.0)
+    scenario = load_scenario().with_overrides(duration_s=0.5, force_limit_n=4.0, robot=IDEAL_PANDA)
     result = simulate(scenario)
     force = _force(result)
     max_step = scenario.max_command_speed_m_per_s * scenario.dt_s
     assert force.max() <= 4.0 + scenario.stiffness_n_per_m * max_step
     relax = _episodes(result.log.column("sup_action") == Action.RELAX)
     assert len(relax) >= 10
-    assert all(force[end - 1] < 2.0 for _, end in relax)  # release_ratio 0.5 of 4 N
+    released = [end for _, end in relax if end < len(force)]  # not cut by the run's end
+    assert all(force[end - 1] < 2.0 for end in released)  # release_ratio 0.5 of 4 N
 
 
 @pytest.mark.parametrize("mode", ["auto", "hybrid"])
@@ -403,7 +443,7 @@ def test_stale_measurement_hold_keeps_the_arm_command(mode: str) -> None:
 
 @pytest.mark.parametrize("mode", ["manual", "hybrid"])
 def test_emergency_stop_holds_the_arm_command_to_the_end(mode: str) -> None:
-    scenario = load_scenario().with_overrides(mode=mode, duration_s=1.0)
+    scenario = load_scenario().with_overrides(mode=mode, duration_s=1.0, robot=IDEAL_PANDA)
     result = simulate(scenario, source=_Pusher(_tangent0(scenario), 0.3, stop_at_s=0.5))
     rows = _event_rows(result, "emergency_stop")
     assert len(rows) == 1

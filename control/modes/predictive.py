@@ -74,17 +74,15 @@ class PredictiveForceGenerator(CommandGenerator):
         t_s, p_act, rotation_act = unpack_measurement(measurement)
         rotation_act = check_rotation("rotation_act", rotation_act)
         estimate = self.estimator.update(p_act)  # checks p_act
+        # The tangent at Pt: the estimate carried on from where it was evaluated.
+        travel_m = self.estimator.travel_since_estimate(p_act)
         if self.lead_s == 0.0:
-            # No delay to bridge: aim from Pt itself (no prediction needed).
+            # No delay to bridge: aim from Pt itself.
+            tangent = self.estimator.predict(travel_m) if travel_m > 0.0 else estimate.tangent
             return CommandTarget(
-                target_command(
-                    p_act,
-                    estimate.tangent,
-                    self.target_force_n,
-                    self.stiffness_n_per_m,
-                ),
+                target_command(p_act, tangent, self.target_force_n, self.stiffness_n_per_m),
                 rotation_act,
-                estimate.tangent,
+                tangent,
                 estimate.valid,
             )
         p_act = np.array(p_act, dtype=np.float64)  # (checked by the estimator)
@@ -92,7 +90,7 @@ class PredictiveForceGenerator(CommandGenerator):
         self._points.append((check_time("t_s", t_s), p_act))
         velocity = self._velocity()
         speed_m_per_s = max(0.0, float(velocity @ estimate.tangent))
-        ahead_m = speed_m_per_s * self.lead_s
+        ahead_m = speed_m_per_s * self.lead_s + max(travel_m, 0.0)
         tangent = self.estimator.predict(ahead_m) if ahead_m > 0.0 else estimate.tangent
         p_ahead = p_act + ahead_m * tangent
         return CommandTarget(

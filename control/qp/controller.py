@@ -32,9 +32,18 @@ tool's target wins and the contact force stays as it is.
 
 Position bounds act per velocity dof (``Robot.dof_q_min/dof_q_max``): a continuous joint
 (two configuration coordinates, one dof) has none, only its speed limit; its posture error
-is ``pin.difference(q_home, q)``. With finite ``Robot.a_max`` the box is also narrowed to
-``v_last +- a_max dt`` around the last cycle's solution (the position box wins where the two
-do not meet).
+is ``pin.difference(q_home, q)``.
+
+A joint with a finite acceleration limit ``a`` (``Robot.a_max``) gets, instead of the
+fraction ``g`` of the distance ``d`` to a limit, the speed from which braking at ``a`` stops
+it in time (:func:`~predforce.control.qp.limits.braking_speed`), and the box is narrowed to
+``v_last +- a dt`` around the velocity it applied last cycle. The two always meet for an arm
+that started inside its limits (braking from the last cycle's bound is still possible this
+cycle), so the arm never asks for more than ``a``; where they do not meet (a start outside
+the limits) the position box wins. A finite jerk limit ``j`` (``Robot.j_max``) narrows the
+box further to ``2 v_last - v_prev +- j dt^2``, where that meets the box (else the nearest
+edge: jerk gives way to position and acceleration). A failed solve brakes at ``a`` (``v``
+one acceleration step toward zero) instead of stopping dead.
 
 The solver is created once per controller; OSQP is set up on the first cycle and only
 updated (warm started) afterwards.
@@ -48,11 +57,16 @@ import numpy as np
 import pinocchio as pin
 
 from predforce.control.qp.configuration import Configuration
-from predforce.control.qp.limits import ConfigurationLimit, VelocityLimit
+from predforce.control.qp.limits import (
+    ConfigurationLimit,
+    VelocityLimit,
+    braking_speed,
+    tool_acceleration_limit,
+)
 from predforce.control.qp.problem import QPProblem
 from predforce.control.qp.solvers import QPResult, make_solver
 from predforce.control.qp.tasks import DampingTask, FrameTask, PostureTask
-from predforce.errors import ConfigError, check_number
+from predforce.errors import ConfigError, check_number, check_vector
 from predforce.robots.arm import Robot
 
 
@@ -93,6 +107,8 @@ class ArmController:
             is brought back (capped at its ``v_max``) [rad/s].
         recovery_weight: ``w_r`` of the recovery term.
         solver_options: passed to :func:`make_solver` (OSQP tolerances, ...).
+        derivative_limits: apply the arm's acceleration and jerk limits (off for inverse
+            kinematics, whose iterations are not a motion in time).
 
     Raises:
         ConfigError: for any invalid parameter.
@@ -113,6 +129,7 @@ class ArmController:
         recovery_speed_rad_per_s: float = 0.2,
         recovery_weight: float = 0.01,
         solver_options: dict | None = None,
+        derivative_limits: bool = True,
     ) -> None:
         if not isinstance(robot, Robot):
             raise ConfigError("robot", robot, "must be a predforce.robots.arm.Robot")
@@ -135,9 +152,10 @@ class ArmController:
         # Precomputed pieces of the hot path.
         n = robot.nv
         self._n = n
-        self._regularisation = self.posture_task.weight + self.damping_task.weight
-        self._posture_scale = self.posture_task.weight * self.posture_task.gain
-        self._regularisation_eye = np.eye(n) * self._regularisation
+        self._regularisation_eye = np.eye(n) * self.damping_task.weight
+        self._identity = np.eye(n)
+        self._pseudo_inverse_damping = np.eye(6) * _PSEUDO_INVERSE_DAMPING
+        self._capability_damping = np.eye(6) * CAPABILITY_DAMPING
         self._task_weights = self.frame_task.weights()[:, None]
         self._task_weights_position_only = self.frame_task.weights(with_orientation=False)[:, None]
         # Position limits per velocity dof: +-inf for a joint without (continuous joints).
@@ -150,10 +168,15 @@ class ArmController:
             self._dof_index = np.arange(n)
         else:
             raise ConfigError("robot", robot.name, "nq != nv needs the per-dof limit arrays")
-        a_max = robot.a_max if robot.a_max.shape == (n,) else np.full(n, np.inf)
-        self._a_max = np.array(a_max, dtype=np.float64)
-        self._acceleration_limited = bool(np.isfinite(self._a_max).any())
+        self._a_max = _per_dof(robot.a_max, n, derivative_limits)
+        self._j_max = _per_dof(robot.j_max, n, derivative_limits)
+        self._braked = np.isfinite(self._a_max)
+        self._acceleration_limited = bool(self._braked.any())
+        self._jerk_limited = bool(np.isfinite(self._j_max).any())
         self._v_last = np.zeros(n)
+        self._v_before_last = np.zeros(n)
+        self._p_target_last: np.ndarray | None = None
+        self._rotation_target_last: np.ndarray | None = None
         v_max = self.velocity_limit.v_max
         self._recovery_speed = np.minimum(
             check_number("recovery_speed_rad_per_s", recovery_speed_rad_per_s, positive=True), v_max
@@ -196,14 +219,28 @@ class ArmController:
         config._update_unchecked(q)
         inv_dt = 1.0 / dt_s
         twist = self._twist
-        twist[:3] = p_target_world - config.tool_position
-        twist[:3] *= inv_dt
+        J = config.tool_jacobian
+        task = J if rotation_target_world is not None else J[:3]
+        pseudo_inverse = self._pseudo_inverse(task, self._pseudo_inverse_damping)
+        singularity = _nearness_to_singularity(pseudo_inverse)
+        if self._acceleration_limited:
+            self._approach_within_braking(
+                p_target_world,
+                rotation_target_world,
+                self._pseudo_inverse(task, self._capability_damping),
+                dt_s,
+                shaped=singularity == 0.0,
+            )
+        else:
+            twist[:3] = p_target_world - config.tool_position
+            twist[:3] *= inv_dt
+            if rotation_target_world is not None:
+                twist[3:] = pin.log3(rotation_target_world.dot(config.tool_rotation.T))
+                twist[3:] *= inv_dt
         speed = math.sqrt(twist[:3].dot(twist[:3]))
         if speed > self.max_tool_speed_m_per_s:
             twist[:3] *= self.max_tool_speed_m_per_s / speed
         if rotation_target_world is not None:
-            twist[3:] = pin.log3(rotation_target_world.dot(config.tool_rotation.T))
-            twist[3:] *= inv_dt
             rate = math.sqrt(twist[3:].dot(twist[3:]))
             if rate > self.max_tool_rate_rad_per_s:
                 twist[3:] *= self.max_tool_rate_rad_per_s / rate
@@ -211,15 +248,26 @@ class ArmController:
         else:
             twist[3:] = 0.0
             weights = self._task_weights_position_only
-        # H = J^T W J + (w_q + lambda) I,  c = w_q k_q (q - q_home) - J^T W xi_d.
-        J = config.tool_jacobian
+        # H = J^T W J + w_q N + lambda I,  c = w_q k_q N (q - q_home) - J^T W xi_d.
         WJ = J * weights
         H = J.T.dot(WJ)
         H += self._regularisation_eye
+        # The posture acts in the task's null space N = I - J^+ J, so it does not pull the
+        # tool off its target (a posture of weight w_q on every joint did, by a lag of a
+        # few um per cycle that an arm with acceleration limits cannot close at once); a
+        # residue of weight w_s on every joint still leads the arm out of a singularity,
+        # where the task does not care which way the joints go.
+        posture = self._identity - pseudo_inverse.dot(task)
+        posture *= self.posture_task.weight
+        # w_s: the share SINGULAR_POSTURE_SHARE of w_q, the whole of it near a singularity.
+        residue = SINGULAR_POSTURE_SHARE + singularity * (1.0 - SINGULAR_POSTURE_SHARE)
+        posture += self._identity * (self.posture_task.weight * residue)
+        H += posture
         if self._vector_space:
-            c = (q - self.q_home) * self._posture_scale
+            c = posture.dot(q - self.q_home) * self.posture_task.gain
         else:  # continuous joints: the posture error lives in the tangent space (nv,)
-            c = pin.difference(self.robot.model, self.q_home, q) * self._posture_scale
+            error = pin.difference(self.robot.model, self.q_home, q)
+            c = posture.dot(error) * self.posture_task.gain
         c -= twist.dot(WJ)
         # One finiteness check of c covers every input: a NaN or inf anywhere in q, the
         # target or the rotation propagates into the Jacobian or the twist, hence into c
@@ -227,8 +275,10 @@ class ArmController:
         if not math.isfinite(c @ c):
             self._raise_non_finite(q, p_target_world, rotation_target_world)
         # Both bounds at once: rows (lower, upper) = clip(g (q_lim - q) / dt, floor, ceiling).
-        bounds = self._q_limits - (q if self._vector_space else q[self._dof_index])
-        bounds *= self.configuration_limit.gain * inv_dt
+        distance = self._q_limits - (q if self._vector_space else q[self._dof_index])
+        bounds = distance * (self.configuration_limit.gain * inv_dt)
+        if self._acceleration_limited:
+            self._brake_before_limits(bounds, distance, dt_s)
         if bounds[0].max() > 0.0 or bounds[1].min() < 0.0:  # a joint outside its limits
             below, above = bounds[0] > 0.0, bounds[1] < 0.0
             outside = below | above
@@ -240,13 +290,117 @@ class ArmController:
             self._limit_acceleration(bounds, dt_s)
         return QPProblem(H, c, bounds[0], bounds[1])
 
+    @staticmethod
+    def _pseudo_inverse(task_jacobian: np.ndarray, damping: np.ndarray) -> np.ndarray:
+        """The damped pseudo-inverse ``J^+ = J^T (J J^T + mu I)^-1`` (nv, rows) of the
+        task's rows (``damping`` = ``mu I``, 6 x 6): the joint motion that makes a tool
+        motion at least joint speed."""
+        rows = task_jacobian.shape[0]
+        gram = task_jacobian.dot(task_jacobian.T)
+        gram += damping[:rows, :rows]
+        return np.linalg.solve(gram, task_jacobian).T
+
+    def _approach_within_braking(
+        self,
+        p_target: np.ndarray,
+        rotation_target: np.ndarray | None,
+        pseudo_inverse: np.ndarray,
+        dt_s: float,
+        shaped: bool,
+    ) -> None:
+        """The desired twist of an arm with acceleration limits (into ``self._twist``).
+
+        The target's own motion since last cycle is fed forward; the tool's lag behind last
+        cycle's target is closed in one cycle where braking allows, else at the speed from
+        which the tool, accelerating at what its joints allow in that direction, still stops
+        on it. The change from the tool's present twist is then scaled down, as a whole,
+        to what the joints' acceleration limits allow in one cycle, so the tool keeps its
+        direction when it lags instead of being pulled aside by the joints that saturate.
+        Closing a lag at once, as an unlimited arm does, makes a limited one overshoot and
+        ring (measured: the default hinge never completes). Near a singularity (``shaped``
+        False) the lag is asked for at once and the QP's bounds alone limit the joints:
+        there the shaping, which counts on the task's Jacobian, held the arm in it
+        (measured: a UR5 started in its wrist singularity never left it).
+        """
+        config, twist = self.configuration, self._twist
+        p_last = p_target if self._p_target_last is None else self._p_target_last
+        linear_lag = p_last - config.tool_position
+        twist[:3] = (p_target - p_last) / dt_s
+        if shaped:
+            twist[:3] += self._closing_speed(linear_lag, pseudo_inverse[:, :3], dt_s)
+        else:
+            twist[:3] += linear_lag / dt_s
+        self._p_target_last = p_target.copy()
+        rows = 3
+        if rotation_target is None:
+            self._rotation_target_last = None
+            twist[3:] = 0.0
+        else:
+            rows = 6
+            rotation_last = self._rotation_target_last
+            if rotation_last is None:
+                rotation_last = rotation_target
+            angular_lag = pin.log3(rotation_last.dot(config.tool_rotation.T))
+            twist[3:] = pin.log3(rotation_target.dot(rotation_last.T)) / dt_s
+            if shaped:
+                twist[3:] += self._closing_speed(angular_lag, pseudo_inverse[:, 3:], dt_s)
+            else:
+                twist[3:] += angular_lag / dt_s
+            self._rotation_target_last = rotation_target.copy()
+        if not shaped:
+            return
+        present = config.tool_jacobian[:rows].dot(self._v_last)
+        change = twist[:rows] - present
+        joint_change = np.abs(pseudo_inverse.dot(change))
+        with np.errstate(divide="ignore"):
+            scale = float(np.min(self._a_max * (dt_s * SPEED_UP_MARGIN) / joint_change))
+        if scale < 1.0:
+            twist[:rows] = present + change * scale
+
+    def _closing_speed(
+        self, lag: np.ndarray, pseudo_inverse: np.ndarray, dt_s: float
+    ) -> np.ndarray:
+        """The velocity (3,) that closes ``lag`` (linear or angular, ``pseudo_inverse`` the
+        matching columns of ``J^+``): ``lag / dt`` or, if lower, the speed from which the
+        tool still brakes on it: ``sqrt(2 a |lag|)`` and ``(|lag| sqrt(j))^(2/3)``, ``a``
+        and ``j`` being the tool acceleration and jerk the joint limits allow along the
+        lag, with a margin for the rest of the motion."""
+        size = math.sqrt(lag.dot(lag))
+        if size < _SMALL_LAG:
+            return lag / dt_s
+        direction = lag / size
+        acceleration = CAPABILITY_MARGIN * tool_acceleration_limit(
+            pseudo_inverse, self._a_max, direction
+        )
+        speed = min(size / dt_s, math.sqrt(2.0 * acceleration * size))
+        if self._jerk_limited:  # braking from v at jerk j covers v^1.5 / sqrt(j)
+            jerk = CAPABILITY_MARGIN * tool_acceleration_limit(
+                pseudo_inverse, self._j_max, direction
+            )
+            speed = min(speed, (size * math.sqrt(jerk)) ** (2.0 / 3.0))
+        return lag * (speed / size)
+
+    def _brake_before_limits(self, bounds: np.ndarray, distance: np.ndarray, dt_s: float) -> None:
+        """Where a joint has an acceleration limit, its position bounds (2, nv) become the
+        speeds from which it can still brake before the limit (in place). ``distance`` holds
+        the rows ``q_min - q`` and ``q_max - q``; a joint outside keeps its sign there."""
+        braked = self._braked
+        a_max = self._a_max[braked]
+        lower, upper = distance[0, braked], distance[1, braked]
+        bounds[0, braked] = np.where(
+            lower > 0.0, lower, -braking_speed(np.maximum(-lower, 0.0), a_max, dt_s)
+        )
+        bounds[1, braked] = np.where(
+            upper < 0.0, upper, braking_speed(np.maximum(upper, 0.0), a_max, dt_s)
+        )
+
     def _limit_acceleration(self, bounds: np.ndarray, dt_s: float) -> None:
         """Narrow ``bounds`` (2, nv) to ``v_last +- a_max dt`` (in place), the position and
-        speed box first: where the two do not meet, the nearest edge of the box wins."""
-        reach = self._a_max * dt_s
-        lower = np.minimum(np.maximum(bounds[0], self._v_last - reach), bounds[1])
-        upper = np.maximum(np.minimum(bounds[1], self._v_last + reach), lower)
-        bounds[0], bounds[1] = lower, upper
+        speed box first: where the two do not meet, the nearest edge of the box wins; then
+        likewise to the jerk limit's ``2 v_last - v_prev +- j_max dt^2``."""
+        _narrow(bounds, self._v_last, self._a_max * dt_s)
+        if self._jerk_limited:
+            _narrow(bounds, 2.0 * self._v_last - self._v_before_last, self._j_max * dt_s * dt_s)
 
     def step(
         self,
@@ -266,8 +420,23 @@ class ArmController:
         problem = self.build_problem(q, p_target_world, rotation_target_world, dt_s)
         result = self.solver.solve_finite(problem)
         if self._acceleration_limited:
+            if not result.success:  # brake within the limits rather than stop dead
+                result = result._replace(v=self.braking_velocity(dt_s))
+            self._v_before_last = self._v_last
             self._v_last = np.array(result.v, dtype=np.float64)
         return result
+
+    def braking_velocity(self, dt_s: float) -> np.ndarray:
+        """The velocity one acceleration step from the last one toward zero (nv,) [rad/s]:
+        what the arm can do instead of stopping dead (zero where no limit binds)."""
+        reach = self._a_max * dt_s
+        return np.clip(0.0, self._v_last - reach, self._v_last + reach)
+
+    def reset_motion(self, v: np.ndarray | None = None) -> None:
+        """Start the acceleration and jerk limits from rest, or from velocity ``v`` (nv,)."""
+        v_now = np.zeros(self._n) if v is None else _array(v, (self._n,), "v").copy()
+        self._v_last, self._v_before_last = v_now, v_now.copy()
+        self._p_target_last = self._rotation_target_last = None
 
     @staticmethod
     def _raise_non_finite(
@@ -285,3 +454,66 @@ class ArmController:
     def integrate(self, q: np.ndarray, v: np.ndarray, dt_s: float) -> np.ndarray:
         """``q_next = pin.integrate(model, q, v dt)`` (nq,) [rad]."""
         return pin.integrate(self.robot.model, np.asarray(q, np.float64), np.asarray(v) * dt_s)
+
+
+_PSEUDO_INVERSE_DAMPING = 1e-6
+"""``mu`` of the damped pseudo-inverse that defines the posture's null space [m^2]."""
+_SMALL_LAG = 1e-9
+"""A lag below this [m or rad] is closed in one cycle without asking what braking allows."""
+CAPABILITY_DAMPING = 2.5e-3
+"""``mu`` of the pseudo-inverse that says what the joints' limits allow the tool [m^2]:
+the square of the singular value (0.05 m) below which a direction of tool motion is left
+to the QP rather than asked of the joints at any cost."""
+SINGULAR_SIGMA = 0.05
+"""A task Jacobian whose pseudo-inverse has an entry above ``1 / SINGULAR_SIGMA`` (20 rad
+per m or per rad) counts as near a singularity."""
+SINGULAR_POSTURE_SHARE = 1e-2
+"""``w_s / w_q`` away from singularities: the posture's share on every joint (its weight
+``w_q`` acts in the null space)."""
+SPEED_UP_MARGIN = 0.9
+"""Share of the joint acceleration limits that a change of the tool's twist may use."""
+CAPABILITY_MARGIN = 0.5
+"""Share of the tool acceleration the joint limits allow that closing a lag may use; the
+rest is left to the target's own motion and the posture."""
+
+
+def _nearness_to_singularity(pseudo_inverse: np.ndarray) -> float:
+    """0 away from singularities, rising to 1 as the largest joint rate per unit of tool
+    motion (an entry of the task's ``J^+``) goes from ``1 / SINGULAR_SIGMA`` to twice that."""
+    nearness = float(np.abs(pseudo_inverse).max()) * SINGULAR_SIGMA - 1.0
+    return min(max(nearness, 0.0), 1.0)
+
+
+def tool_acceleration_capability(robot: Robot, q: np.ndarray, direction: np.ndarray) -> float:
+    """The tool's linear acceleration along ``direction`` (3,) the controller counts on at
+    ``q`` with the tool orientation held: the joint limits' share ``CAPABILITY_MARGIN``
+    [m/s^2] (+inf for an arm without acceleration limits). For checks of how fast the
+    arm can react (a relax, a stop), from the log alone."""
+    direction = check_vector("direction", direction, (3,))
+    norm = float(np.linalg.norm(direction))
+    if not norm > 0.0:
+        raise ConfigError("direction", direction, "must be a non-zero vector")
+    a_max = _per_dof(robot.a_max, robot.nv, True)
+    configuration = Configuration(robot)
+    configuration.update(q)
+    task = configuration.tool_jacobian
+    gram = task.dot(task.T) + np.eye(6) * _PSEUDO_INVERSE_DAMPING
+    pseudo_inverse = np.linalg.solve(gram, task).T
+    return CAPABILITY_MARGIN * tool_acceleration_limit(
+        pseudo_inverse[:, :3], a_max, direction / norm
+    )
+
+
+def _per_dof(limit: np.ndarray, n: int, applied: bool) -> np.ndarray:
+    """A limit per velocity dof (n,), +inf where none (or when not ``applied``)."""
+    if not applied or limit.shape != (n,):
+        return np.full(n, np.inf)
+    return np.array(limit, dtype=np.float64)
+
+
+def _narrow(bounds: np.ndarray, centre: np.ndarray, reach: np.ndarray) -> None:
+    """Narrow ``bounds`` (2, n) toward ``centre +- reach`` (in place); where the two boxes
+    do not meet, the edge of ``bounds`` nearest to them wins."""
+    lower = np.minimum(np.maximum(bounds[0], centre - reach), bounds[1])
+    upper = np.maximum(np.minimum(bounds[1], centre + reach), lower)
+    bounds[0], bounds[1] = lower, upper

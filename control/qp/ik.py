@@ -13,6 +13,9 @@ from predforce.robots.arm import Robot
 
 _IK_DT_S = 1.0
 """Pseudo time step of one IK iteration [s]: speeds below are then steps per iteration."""
+_IK_REGULARISATION = 1e-3 + 1e-6
+"""Weight of the joint-velocity regularisation of the IK steps (the damping of the first
+versions, which had a posture of weight 1e-3 on every joint and a damping of 1e-6)."""
 
 
 def solve_ik(
@@ -58,12 +61,14 @@ def solve_ik(
     controller = ArmController(
         robot,
         solver=solver,
+        posture_weight=0.0,
         posture_gain_per_s=0.0,
         orientation_weight=1.0 if rotation is not None else 0.0,
-        damping=1e-6,
+        damping=_IK_REGULARISATION,
         configuration_limit_gain=0.5,
         max_tool_speed_m_per_s=max_step_m / _IK_DT_S,
         max_tool_rate_rad_per_s=max_step_rad / _IK_DT_S,
+        derivative_limits=False,
     )
     # Validate the target once (raises ConfigError naming the field).
     controller.build_problem(robot.q_home, position, rotation, _IK_DT_S)

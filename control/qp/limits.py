@@ -76,6 +76,37 @@ class VelocityLimit:
         return Bounds(self._lower, self.v_max)
 
 
+def braking_speed(distance_m: np.ndarray, a_max: np.ndarray, dt_s: float) -> np.ndarray:
+    """The largest speed toward a limit ``distance`` away from which braking at ``a_max``
+    (the speed one step ``a_max dt`` lower each cycle, down to zero) stops short of it
+    [rad/s or m/s].
+
+    Braking from ``v`` in ``[m, m + 1) a dt`` covers ``D(v) = dt ((m + 1) v - a dt m (m +
+    1) / 2)``, and ``D(v) = v dt + D(v - a dt)``: a speed within this bound leaves, one cycle
+    later, room for the speed one step lower, so the position and acceleration limits
+    never contradict each other (exactly, cycle after cycle).
+    """
+    step = a_max * dt_s
+    with np.errstate(invalid="ignore"):  # no limit (infinite distance): no bound
+        steps_before_stop = np.floor(
+            0.5 * (np.sqrt(1.0 + 8.0 * distance_m / (step * dt_s)) - 1.0)
+        )
+        speed = distance_m / (dt_s * (steps_before_stop + 1.0)) + 0.5 * step * steps_before_stop
+    return np.where(np.isfinite(distance_m), speed, np.inf)
+
+
+def tool_acceleration_limit(
+    pseudo_inverse: np.ndarray, a_max: np.ndarray, direction: np.ndarray
+) -> float:
+    """The largest tool acceleration along the unit ``direction`` (3,) that the joint
+    acceleration limits ``a_max`` (nv,) allow, ``pseudo_inverse`` (nv, 3) being the columns
+    of the task's ``J^+`` for that kind of motion (linear or angular) [m/s^2 or rad/s^2];
+    +inf when no joint limits it."""
+    joint_rates = np.abs(pseudo_inverse.dot(direction))
+    with np.errstate(divide="ignore"):
+        return float(np.min(a_max / joint_rates))
+
+
 def intersect_bounds(first: Bounds, second: Bounds) -> Bounds:
     """Intersection of two boxes: ``max`` of the lowers, ``min`` of the uppers."""
     return Bounds(np.maximum(first.lower, second.lower), np.minimum(first.upper, second.upper))

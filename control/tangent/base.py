@@ -351,6 +351,22 @@ class TangentEstimator(ABC):
         """
 
     # ---------------------------------------------------------------- predict
+    def travel_since_estimate(self, p_act: np.ndarray) -> float:
+        """Distance [m] travelled along the tangent from where the current estimate was
+        evaluated to ``p_act`` (3,) (zero before the first estimate).
+
+        With :meth:`predict` it carries a curved estimate on between fits, so the tangent
+        turns continuously with the point rather than in one step per stored sample (the
+        steps ask an arm with acceleration limits for a jump every sample).
+        """
+        if not self._estimated:
+            return 0.0
+        cx, cy, cz = self._current
+        tx, ty, tz = self._estimate.tangent.tolist()
+        return (float(p_act[0]) - cx) * tx + (float(p_act[1]) - cy) * ty + (
+            float(p_act[2]) - cz
+        ) * tz
+
     def predict(self, ahead_m: float) -> np.ndarray:
         """Unit tangent predicted ``ahead_m`` further along the path.
 
