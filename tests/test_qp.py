@@ -224,3 +224,16 @@ def test_ik_converges_and_raises(name: str) -> None:
     assert np.linalg.norm(pin.log3(rotation @ pose.rotation.T)) < 1e-4
     with pytest.raises(UnreachableError, match=r"2\.5"):
         solve_ik(robot, np.array([2.5, 0.0, 0.4]), rotation, max_iterations=60)
+
+
+@pytest.mark.parametrize("solver", SOLVER_NAMES)
+def test_infinite_bounds_solve_every_time(solver: str) -> None:
+    """An unbounded side (+-inf) solves on every call, not only the first: OSQP's compiled
+    update does not clip inf to its own infinity, so the back-end must."""
+    s = make_solver(solver, 2)
+    problem = QPProblem(
+        np.eye(2), np.array([1.0, -1.0]), np.array([-np.inf, -1.0]), np.array([0.5, np.inf])
+    )
+    for _ in range(3):
+        result = s.solve(problem)
+        assert result.success and np.allclose(result.v, [-1.0, 1.0], atol=1e-7)
