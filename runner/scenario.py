@@ -16,6 +16,7 @@ from typing import Any
 
 import yaml
 
+from predforce.control.qp.solvers import SOLVER_CHOICES as SOLVERS
 from predforce.control.tangent import make_estimator
 from predforce.errors import ConfigError, check_in_range
 from predforce.robots.arm import ROBOT_NAMES, arm_spec, load_robot
@@ -27,7 +28,6 @@ OPERATORS = ("assisted", "unassisted", "gamepad", "keyboard", "spacemouse")
 PLACEMENTS = ("ground", "onboard")
 ESTIMATORS = ("displacement", "window", "circle")
 SUPERVISOR_PROFILES = ("lab-arm", "space-truss")
-SOLVERS = ("osqp", "daqp", "quadprog")
 START_CONFIGURATIONS = ("ik", "singular", "outside-limits")
 FREEZE_KINDS = ("stamp", "value")
 DEFAULT_SCENARIO = "hinge-panel"

@@ -28,6 +28,7 @@ a :class:`~predforce.errors.ConfigError` naming ``solver`` and what to install
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import math
 from abc import ABC, abstractmethod
 from typing import Any, NamedTuple
@@ -334,19 +335,86 @@ _INSTALL_HINTS: dict[str, str] = {
     "osqp": "it is a dependency of predforce: pip install osqp (or reinstall predforce)",
     "daqp": "it is a dependency of predforce: pip install daqp (or reinstall predforce)",
     "quadprog": "install the extra: pip install 'predforce[quadprog]' (or choose osqp, daqp)",
+    "qpsolvers": "it is a dependency of predforce: pip install qpsolvers (or reinstall predforce)",
 }
 """What to install for each back-end, named in the error when its package is missing."""
+
+_MORE_QPSOLVERS = "more: pip install 'predforce[solvers]' (proxqp, clarabel, piqp)"
+
+QPSOLVERS_PREFIX = "qpsolvers:"
+
+
+def is_solver_name(value: object) -> bool:
+    """Whether ``value`` is a native back-end name or ``qpsolvers:<name>`` with a non-empty
+    name (syntax only: :func:`require_solver` checks that the solver is installed)."""
+    if not isinstance(value, str):
+        return False
+    if value.startswith(QPSOLVERS_PREFIX):
+        return len(value) > len(QPSOLVERS_PREFIX)
+    return value in _SOLVERS
+
+
+class SolverChoices(tuple[str, ...]):
+    """The valid values of a ``solver`` field, for ``in`` checks and messages: the native
+    names and ``qpsolvers:<name>``; ``in`` accepts any :func:`is_solver_name`."""
+
+    def __contains__(self, value: object) -> bool:
+        return is_solver_name(value)
+
+
+SOLVER_CHOICES = SolverChoices((*SOLVER_NAMES, QPSOLVERS_PREFIX + "<name>"))
+"""What a scenario's ``solver`` (and ``--solver``) accepts, checked by syntax."""
+
+
+def _qpsolvers_module(field: str, name: str) -> Any:
+    try:
+        return importlib.import_module("qpsolvers")
+    except ImportError as error:
+        raise ConfigError(
+            field,
+            name,
+            f"the qpsolvers package is not installed ({error}); {_INSTALL_HINTS['qpsolvers']}",
+        ) from None
+
+
+def installed_solver_names() -> tuple[str, ...]:
+    """Every back-end that can be made here: the native names whose package imports, then
+    ``qpsolvers:<name>`` for each of ``qpsolvers.available_solvers``."""
+    native = tuple(n for n in SOLVER_NAMES if importlib.util.find_spec(n) is not None)
+    try:
+        import qpsolvers
+    except ImportError:
+        return native
+    return native + tuple(QPSOLVERS_PREFIX + n for n in qpsolvers.available_solvers)
 
 
 def require_solver(name: str, field: str = "solver") -> None:
     """Check that the back-end ``name`` exists and its package can be imported.
 
+    ``name`` is a native back-end (:data:`SOLVER_NAMES`) or ``qpsolvers:<name>`` with
+    ``<name>`` one of ``qpsolvers.available_solvers`` (the solvers installed here).
+
     Raises:
         ConfigError: naming ``field``: an unknown name, or a back-end whose package is not
-            installed (the message says what to install).
+            installed (the message says what to install, or the installed choices).
     """
+    if isinstance(name, str) and name.startswith(QPSOLVERS_PREFIX):
+        installed = _qpsolvers_module(field, name).available_solvers
+        if name[len(QPSOLVERS_PREFIX) :] not in installed:
+            choices = ", ".join(QPSOLVERS_PREFIX + n for n in installed)
+            raise ConfigError(
+                field,
+                name,
+                f"not an installed qpsolvers solver; installed: {choices}; {_MORE_QPSOLVERS}",
+            )
+        return
     if not isinstance(name, str) or name not in _SOLVERS:
-        raise ConfigError(field, name, f"valid: {', '.join(SOLVER_NAMES)}")
+        raise ConfigError(
+            field,
+            name,
+            f"valid: {', '.join(SOLVER_CHOICES)} (installed: "
+            f"{', '.join(installed_solver_names())})",
+        )
     try:
         importlib.import_module(name)
     except ImportError as error:
@@ -359,16 +427,23 @@ def make_solver(name: str, nv: int, **options: Any) -> QPSolver:
     """Create a QP solver by name.
 
     Args:
-        name: one of :data:`SOLVER_NAMES`.
+        name: one of :data:`SOLVER_NAMES`, or ``qpsolvers:<name>`` for any solver installed
+            for qpsolvers (``qpsolvers.available_solvers``).
         nv: number of variables (joint velocities).
         **options: back-end options (OSQP: ``eps_abs``, ``eps_rel``, ``max_iter``,
-            ``polishing``).
+            ``polishing``; a qpsolvers solver: its own settings).
 
     Raises:
         ConfigError: unknown name, a back-end whose package is not installed (naming
-            ``solver`` and what to install), or a bad option.
+            ``solver`` and what to install, or the installed choices), or a bad option.
     """
     require_solver(name)
+    if name.startswith(QPSOLVERS_PREFIX):
+        # Imported here: the adapter module imports this one (QPSolver), and qpsolvers
+        # itself takes ~0.35 s to import (it loads every installed solver).
+        from predforce.control.qp.qpsolvers_backend import QpsolversSolver
+
+        return QpsolversSolver(nv, name[len(QPSOLVERS_PREFIX) :], **options)
     try:
         return _SOLVERS[name](nv, **options)
     except TypeError as exc:
