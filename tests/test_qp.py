@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import sys
 
 import numpy as np
 import pinocchio as pin
@@ -66,8 +67,8 @@ def test_solvers_agree_on_random_box_qps() -> None:
         problem = _random_problem(rng, 7)
         results = {name: s.solve(problem) for name, s in solvers.items()}
         assert all(r.success for r in results.values())
-        for name in ("osqp", "quadprog"):
-            assert np.allclose(results[name].v, results["daqp"].v, atol=1e-6)
+        for name in ("osqp", "quadprog", "proxqp"):
+            assert np.allclose(results[name].v, results["daqp"].v, atol=1e-6), name
         for r in results.values():
             assert np.all(r.v >= problem.lower) and np.all(r.v <= problem.upper)
 
@@ -118,7 +119,7 @@ def test_solvers_agree_in_controller(name: str) -> None:
         target = robot.tool_pose(q).translation + rng.normal(scale=0.01, size=3)
         rot = None if k % 4 == 0 else rotation
         results = {s: c.step(q, target, rot, 1e-3) for s, c in controllers.items()}
-        for s in ("osqp", "quadprog"):
+        for s in ("osqp", "quadprog", "proxqp"):
             assert np.allclose(results[s].v, results["daqp"].v, atol=1e-6), s
         q = controllers["daqp"].integrate(q, results["daqp"].v, 1e-3)
 
@@ -237,3 +238,20 @@ def test_infinite_bounds_solve_every_time(solver: str) -> None:
     for _ in range(3):
         result = s.solve(problem)
         assert result.success and np.allclose(result.v, [-1.0, 1.0], atol=1e-7)
+
+
+@pytest.mark.parametrize(
+    ("name", "module", "hint"),
+    [
+        ("proxqp", "proxsuite", "pip install 'predforce[solvers]'"),
+        ("qpsolvers:piqp", "qpsolvers", "dependency of predforce: pip install qpsolvers"),
+    ],
+)
+def test_a_missing_solver_package_names_what_to_install(
+    name: str, module: str, hint: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setitem(sys.modules, module, None)  # import -> ImportError
+    with pytest.raises(ConfigError) as error:
+        make_solver(name, 7)
+    assert error.value.field == "solver" and error.value.value == name
+    assert hint in error.value.reason

@@ -11,8 +11,8 @@ from predforce.control.qp import SOLVER_NAMES, QPProblem, make_solver
 
 N = 7
 ROW_TOL = 1e-7
-"""Largest row violation accepted (OSQP's 1e-10 tolerances, scaled; the active-set
-solvers are exact to rounding)."""
+"""Largest row violation accepted (OSQP's 1e-10 and ProxQP's 1e-9 tolerances, scaled; the
+active-set solvers are exact to rounding)."""
 
 # One instance per back-end for the whole module: the solvers are reused across problems of
 # different row counts, as the set-up-once OSQP path must allow.
@@ -51,7 +51,8 @@ def test_back_ends_agree_and_respect_rows(seed: int, m: int) -> None:
         assert problem.row_violation(r.v) <= ROW_TOL, name
         assert np.all(r.v >= problem.lower) and np.all(r.v <= problem.upper), name
     assert np.allclose(results["quadprog"].v, results["daqp"].v, atol=1e-8)
-    assert np.allclose(results["osqp"].v, results["daqp"].v, atol=1e-6)
+    for iterative in ("osqp", "proxqp"):
+        assert np.allclose(results[iterative].v, results["daqp"].v, atol=1e-6), iterative
 
 
 def test_rows_bind_where_the_box_optimum_crosses_them() -> None:
@@ -99,7 +100,7 @@ def test_padded_rows_change_nothing(seed: int, m: int, extra: int) -> None:
     for name, s in SOLVERS.items():
         plain, with_padding = s.solve(problem), s.solve(padded)
         assert plain.success and with_padding.success, name
-        tol = 1e-6 if name == "osqp" else 1e-9
+        tol = 1e-6 if name in ("osqp", "proxqp") else 1e-9
         assert np.allclose(plain.v, with_padding.v, atol=tol), name
 
 
@@ -134,3 +135,29 @@ def test_row_count_and_violation() -> None:
     assert problem._replace(G=None, h=None).row_violation(np.full(N, 1e3)) == 0.0
     far = np.full(N, 1e3) * np.sign(problem.G[0])  # type: ignore[index]
     assert problem.row_violation(far) > 1.0
+
+
+def _scaled_series(count: int, m: int) -> list[QPProblem]:
+    """Unrelated feasible problems whose rows are scaled by 1e-3..1e2 (a link Jacobian row
+    near a singularity next to a stiff damper row): one instance solves them in turn."""
+    rng = np.random.default_rng(5)
+    problems = []
+    for _ in range(count):
+        problem = _feasible_problem(int(rng.integers(0, 2**31)), m)
+        assert problem.G is not None and problem.h is not None
+        scale = 10.0 ** rng.uniform(-3.0, 2.0, size=m)
+        problems.append(problem._replace(G=problem.G * scale[:, None], h=problem.h * scale))
+    return problems
+
+
+@pytest.mark.parametrize("solver", SOLVER_NAMES)
+def test_a_series_of_unrelated_badly_scaled_problems_all_solve(solver: str) -> None:
+    """No feasible problem is called infeasible, whatever the instance solved before.
+    (ProxQP warm-started from the previous result called 1 in 4 of such a series
+    infeasible, and with its default eps_primal_inf = 1e-4, 1 in 500.)"""
+    s, reference = make_solver(solver, N), make_solver("daqp", N)
+    s.solve(_padded(_feasible_problem(0, 0)._replace(G=None, h=None), 6))  # set up on zeros
+    for problem in _scaled_series(500, 6):
+        expected, result = reference.solve(problem), s.solve(problem)
+        assert expected.success and result.success, (solver, result.status)
+        assert np.max(np.abs(result.v - expected.v)) < 1e-6

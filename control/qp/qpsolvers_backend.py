@@ -1,7 +1,8 @@
 """The general QP back-end: any solver installed for the ``qpsolvers`` package, by name.
 
 ``make_solver("qpsolvers:<name>", nv)`` solves through ``qpsolvers.solve_problem`` with the
-solver ``<name>`` (proxqp, clarabel, piqp, osqp, daqp, quadprog, ...). It rebuilds the
+solver ``<name>``, imported only when one is made (qpsolvers loads every installed solver,
+~0.35 s) (proxqp, clarabel, piqp, osqp, daqp, quadprog, ...). It rebuilds the
 problem every call (no set-up-once, no warm start): the native back-ends are the fast
 paths, this one is for choosing any solver. Matrices are passed as ``scipy.sparse`` CSC to
 solvers that take only sparse input (qpsolvers would convert them with a warning every
@@ -22,9 +23,12 @@ from typing import Any
 
 import numpy as np
 
+from predforce.control.qp.backend import QPSolver
 from predforce.control.qp.problem import QPProblem
-from predforce.control.qp.solvers import QPSOLVERS_PREFIX, QPSolver
 from predforce.errors import ConfigError
+
+QPSOLVERS_PREFIX = "qpsolvers:"
+"""``solver`` names of this back-end: the prefix, then the qpsolvers name of the solver."""
 
 ACCURATE_SETTINGS: dict[str, dict[str, Any]] = {
     "osqp": {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 20000},

@@ -1,347 +1,80 @@
 """QP back-ends for the QP of :mod:`predforce.control.qp.problem` (a box and optional
-inequality rows ``G v <= h``), chosen by name.
+inequality rows ``G v <= h``), chosen by name: the registry.
 
-Every solver has the same contract: ``solve(problem) -> QPResult``, with or without rows. It
-never raises on a bad problem: an empty box (``lower > upper`` somewhere), rows that no ``v``
-in the box satisfies, non-finite data or a solver failure give ``success=False`` and
-``v = 0``. After a successful solve ``v`` is clipped into ``[lower, upper]`` (removes the
-solver's tolerance-level violations).
+Every back-end keeps the contract of :mod:`predforce.control.qp.backend` (never raises on
+a bad problem; a failure is ``success=False`` and ``v = 0``), with or without rows.
 
-- ``"osqp"`` (default): OSQP >= 1.0 through its own API. The problem is set up once per row
-  count (P = the full upper triangle of H as a fixed sparse pattern, A = ``[I; G]`` with a
-  dense G block) and every cycle only ``(Px, q, l, u, A_x)`` are updated and solved with warm
-  start. Tolerances of 1e-10 make ``v``
-  agree with the exact active-set solvers to about 2e-7 even on random jumps of the target.
-  Polishing is off by default: OSQP 1.1.3 prints "Polishing not needed" to stdout on every
-  solve where no bound is active (most control cycles), regardless of ``verbose``.
-- ``"daqp"``: DAQP, exact dual active-set (bounds as simple bounds, rows as general
-  constraints).
-- ``"quadprog"``: Goldfarb-Idnani dual active set, bounds and rows stacked as
-  ``[I; -I; -G] v >= [lower; -upper; -h]``.
+- ``"osqp"`` (default), ``"daqp"``, ``"quadprog"``: the native fast paths
+  (:mod:`predforce.control.qp.native`); ``"proxqp"``: ProxQP's dense API, set up once and
+  warm-started (:mod:`predforce.control.qp.proxqp_backend`).
+- ``"qpsolvers:<name>"``: any solver installed for qpsolvers (proxqp, clarabel, piqp, ...),
+  the general path, rebuilt every call (:mod:`predforce.control.qp.qpsolvers_backend`).
 
-``osqp`` and ``daqp`` are dependencies of predforce; ``quadprog`` is the optional extra
-``quadprog`` (``pip install 'predforce[quadprog]'``). A back-end whose package is missing is
-a :class:`~predforce.errors.ConfigError` naming ``solver`` and what to install
-(:func:`require_solver`), raised when the solver is made, not a traceback mid-run.
+Measured on the Panda controller's QP with 8 collision rows (``experiments/
+bench_qp_solvers.py``, 2 shared cores): DAQP is the fastest, then quadprog and ProxQP, then
+OSQP; a qpsolvers back-end costs 2-12x its native counterpart.
+
+``osqp``, ``daqp`` and ``qpsolvers`` are dependencies of predforce; ``quadprog`` is the
+extra ``quadprog``; proxsuite (``proxqp``), clarabel and piqp are the extra ``solvers``. A
+back-end whose package is missing is a :class:`~predforce.errors.ConfigError` naming
+``solver`` and what to install (:func:`require_solver`), raised when the solver is made,
+not a traceback mid-run.
 """
 
 from __future__ import annotations
 
 import importlib
 import importlib.util
-import math
-from abc import ABC, abstractmethod
-from typing import Any, NamedTuple
+from typing import Any
 
-import numpy as np
-
-from predforce.control.qp.problem import QPProblem
+from predforce.control.qp.backend import QPResult, QPSolver
+from predforce.control.qp.native import DaqpSolver, OsqpSolver, QuadprogSolver
+from predforce.control.qp.proxqp_backend import ProxqpSolver
+from predforce.control.qp.qpsolvers_backend import QPSOLVERS_PREFIX, QpsolversSolver
 from predforce.errors import ConfigError
 
-SOLVER_NAMES: tuple[str, ...] = ("osqp", "daqp", "quadprog")
+__all__ = [
+    "QPSOLVERS_PREFIX",
+    "SOLVER_CHOICES",
+    "SOLVER_NAMES",
+    "DaqpSolver",
+    "OsqpSolver",
+    "ProxqpSolver",
+    "QPResult",
+    "QPSolver",
+    "QpsolversSolver",
+    "QuadprogSolver",
+    "SolverChoices",
+    "installed_solver_names",
+    "is_solver_name",
+    "make_solver",
+    "require_solver",
+]
 
-_OSQP_INFINITY = 1e30
-"""OSQP reads a bound beyond +-1e30 as no bound (OSQP_INFTY)."""
-
-
-class QPResult(NamedTuple):
-    """Outcome of one QP solve.
-
-    Attributes:
-        v: joint velocity (n,) [rad/s]; zeros when ``success`` is False.
-        status: solver status text (``"solved"``, ``"infeasible"``, ``"invalid"``, ...).
-        success: whether ``v`` is the optimum of ``problem``.
-        problem: the problem that was solved (for inspection and logging).
-    """
-
-    v: np.ndarray
-    status: str
-    success: bool
-    problem: QPProblem
-
-
-class QPSolver(ABC):
-    """A QP back-end for box QPs of fixed size ``n``."""
-
-    name: str = ""
-
-    def __init__(self, n: int) -> None:
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n <= 0:
-            raise ConfigError("nv", n, "must be a positive integer")
-        self.n = int(n)
-
-    def solve(self, problem: QPProblem) -> QPResult:
-        """Solve ``problem``; never raises for a bad problem (see module docstring)."""
-        if (
-            problem.c.shape != (self.n,)
-            or problem.H.shape != (self.n, self.n)
-            or not problem.has_valid_rows()
-        ):
-            return self._failure(problem, "invalid: wrong size")
-        if not problem.is_finite():
-            return self._failure(problem, "invalid: non-finite data")
-        return self.solve_finite(problem)
-
-    def solve_finite(self, problem: QPProblem) -> QPResult:
-        """``solve`` for a problem of the right size whose data are known to be finite.
-
-        Skips the size and finiteness checks (the controller has done them); the box is
-        still checked and a failed solve still gives ``success=False`` and ``v = 0``.
-        """
-        lower = problem.lower
-        upper = problem.upper
-        if not (lower <= upper).all():
-            return self._failure(problem, "infeasible")
-        try:
-            v, status, success = self._solve(problem)
-        except Exception as exc:  # back-end errors become a failed result, by contract
-            return self._failure(problem, f"error: {type(exc).__name__}: {exc}")
-        if not success or v is None or not math.isfinite(v.sum()):
-            return self._failure(problem, status)
-        np.maximum(v, lower, out=v)
-        np.minimum(v, upper, out=v)
-        return QPResult(v, status, True, problem)
-
-    def _failure(self, problem: QPProblem, status: str) -> QPResult:
-        return QPResult(np.zeros(self.n), status, False, problem)
-
-    @abstractmethod
-    def _solve(self, problem: QPProblem) -> tuple[np.ndarray | None, str, bool]:
-        """Back-end call on a valid, feasible problem -> (v, status, success)."""
-
-
-class _OsqpSetup(NamedTuple):
-    """One OSQP instance for a fixed row count ``m`` and its reused data buffers."""
-
-    prob: Any
-    fast: Any
-    a_x: np.ndarray | None  # (n, m + 1), None when m = 0: column j of A = [I; G] is [1, G[:, j]]
-    lower: np.ndarray  # (n + m,): [lower; -1e30], clipped to +-1e30
-    upper: np.ndarray  # (n + m,): [upper; h], clipped to +-1e30
-
-
-class OsqpSolver(QPSolver):
-    """OSQP, set up once per row count and updated every cycle (warm start).
-
-    The constraint matrix is ``A = [I; G]`` with G stored as a dense block, so its sparsity
-    pattern does not change with the values of G (padded rows included): every cycle only
-    ``(Px, q, l, u)`` and ``A_x`` are updated.
-
-    Args:
-        n: number of variables.
-        eps_abs: absolute tolerance.
-        eps_rel: relative tolerance.
-        max_iter: iteration cap per solve.
-        polishing: refine the ADMM solution on the detected active set (prints, see above).
-    """
-
-    name = "osqp"
-
-    def __init__(
-        self,
-        n: int,
-        eps_abs: float = 1e-10,
-        eps_rel: float = 1e-10,
-        max_iter: int = 4000,
-        polishing: bool = False,
-    ) -> None:
-        super().__init__(n)
-        # Imported here, not at module level: scipy.sparse alone is ~160 ms of import time,
-        # and only the OSQP back-end needs it (importing predforce.control stays light).
-        import osqp
-        import scipy.sparse as sp
-
-        self._osqp_module = osqp
-        self._sparse = sp
-        self._solved_value = osqp.SolverStatus.OSQP_SOLVED
-        rows, cols = np.triu_indices(self.n)
-        # CSC order of the full upper triangle: column by column, rows 0..j.
-        order = np.lexsort((rows, cols))
-        self._triu_rows = rows[order]
-        self._triu_cols = cols[order]
-        self._triu_flat = self._triu_rows * self.n + self._triu_cols
-        indptr = np.concatenate(([0], np.cumsum(np.arange(1, self.n + 1))))
-        pattern = sp.csc_matrix(
-            (np.ones(self._triu_rows.size), self._triu_rows, indptr), shape=(self.n, self.n)
-        )
-        self._settings: dict[str, Any] = {
-            "eps_abs": eps_abs,
-            "eps_rel": eps_rel,
-            "max_iter": max_iter,
-            "warm_starting": True,
-            "polishing": polishing,
-            "verbose": False,
-        }
-        self._pattern = pattern
-        self._setups: dict[int, _OsqpSetup] = {}
-
-    def _constraint_matrix(self, m: int, a_x: np.ndarray) -> Any:
-        """``A = [I; G]`` (n + m, n) in CSC with the dense G block, values from ``a_x``."""
-        n = self.n
-        indices = np.empty((n, m + 1), dtype=np.int64)
-        indices[:, 0] = np.arange(n)
-        indices[:, 1:] = np.arange(n, n + m)
-        indptr = np.arange(0, n * (m + 1) + 1, m + 1)
-        return self._sparse.csc_matrix((a_x.ravel(), indices.ravel(), indptr), shape=(n + m, n))
-
-    def _setup(self, Px: np.ndarray, problem: QPProblem) -> _OsqpSetup:
-        P = self._pattern.copy()
-        P.data = Px.copy()
-        m = problem.m
-        lower = np.full(self.n + m, -_OSQP_INFINITY)  # the rows have no lower side
-        upper = np.empty(self.n + m)
-        a_x = np.ones((self.n, m + 1)) if m else None
-        self._fill(problem, a_x, lower, upper)
-        A = (
-            self._constraint_matrix(m, a_x)
-            if a_x is not None
-            else self._sparse.identity(self.n, format="csc")
-        )
-        prob = self._osqp_module.OSQP()
-        prob.setup(P=P, q=problem.c, A=A, l=lower, u=upper, **self._settings)
-        # The public ``update`` and ``solve`` add ~10 us of Python bookkeeping per cycle
-        # (derivative cache, a namespace of every info field); use the compiled solver
-        # object directly when this OSQP build exposes it.
-        fast = getattr(prob, "_solver", None)
-        needed = ("update_data_vec", "update_data_mat", "solve", "info", "solution")
-        fast = fast if fast is not None and all(hasattr(fast, a) for a in needed) else None
-        setup = _OsqpSetup(prob, fast, a_x, lower, upper)
-        self._setups[m] = setup
-        return setup
-
-    def _fill(
-        self, problem: QPProblem, a_x: np.ndarray | None, lower: np.ndarray, upper: np.ndarray
-    ) -> None:
-        """Write the problem's data into an instance's buffers.
-
-        Bounds are clipped to +-1e30 (OSQP's infinity): OSQP's compiled update does not
-        clip them itself, and an inf there breaks every later solve of the instance.
-        """
-        n = self.n
-        np.maximum(problem.lower, -_OSQP_INFINITY, out=lower[:n])
-        np.minimum(problem.upper, _OSQP_INFINITY, out=upper[:n])
-        if a_x is not None and problem.G is not None and problem.h is not None:
-            a_x[:, 1:] = problem.G.T
-            upper[n:] = problem.h
-
-    def _solve(self, problem: QPProblem) -> tuple[np.ndarray | None, str, bool]:
-        Px = problem.H.take(self._triu_flat)
-        setup = self._setups.get(problem.m)
-        if setup is None:
-            setup = self._setup(Px, problem)
-        else:
-            self._fill(problem, setup.a_x, setup.lower, setup.upper)
-            a_x = None if setup.a_x is None else setup.a_x.ravel()
-            if setup.fast is not None:
-                setup.fast.update_data_vec(q=problem.c, l=setup.lower, u=setup.upper)
-                setup.fast.update_data_mat(P_x=Px, P_i=None, A_x=a_x, A_i=None)
-            else:
-                setup.prob.update(Px=Px, q=problem.c, l=setup.lower, u=setup.upper, Ax=a_x)
-        if setup.fast is not None:
-            setup.fast.solve()
-            info = setup.fast.info
-            solved = info.status_val == self._solved_value
-            status = "solved" if solved else str(info.status)
-            v = setup.fast.solution.x
-            if not (isinstance(v, np.ndarray) and v.dtype == np.float64):
-                v = np.array(v, dtype=np.float64)
-        else:
-            result = setup.prob.solve(raise_error=False)
-            status = str(result.info.status)
-            solved = result.info.status_val == self._osqp_module.SolverStatus.OSQP_SOLVED
-            v = np.array(result.x, dtype=np.float64)
-        return v, status, bool(solved)
-
-
-class DaqpSolver(QPSolver):
-    """DAQP dual active-set solver (exact); bounds as simple bounds, rows as general
-    constraints ``-1e30 <= G v <= h``."""
-
-    name = "daqp"
-
-    def __init__(self, n: int) -> None:
-        super().__init__(n)
-        import daqp
-
-        self._daqp = daqp
-        self._no_rows = np.zeros((0, self.n))
-        self._buffers: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-
-    def _buffers_for(self, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(upper, lower, sense) of length n + m, the rows' lower side at -1e30 (= -inf)."""
-        buffers = self._buffers.get(m)
-        if buffers is None:
-            lower = np.full(self.n + m, -1e30)
-            buffers = (np.empty(self.n + m), lower, np.zeros(self.n + m, dtype=np.int32))
-            self._buffers[m] = buffers
-        return buffers
-
-    def _solve(self, problem: QPProblem) -> tuple[np.ndarray | None, str, bool]:
-        n, m = self.n, problem.m
-        upper, lower, sense = self._buffers_for(m)
-        np.minimum(problem.upper, 1e30, out=upper[:n])
-        np.maximum(problem.lower, -1e30, out=lower[:n])
-        A = self._no_rows
-        if problem.G is not None and problem.h is not None:
-            upper[n:] = problem.h
-            A = np.ascontiguousarray(problem.G, dtype=np.float64)
-        sense[:] = 0
-        x, _fval, exitflag, _info = self._daqp.solve(problem.H, problem.c, A, upper, lower, sense)
-        success = exitflag >= 1
-        status = "solved" if success else f"daqp exitflag {exitflag}"
-        return np.array(x, dtype=np.float64), status, bool(success)
-
-
-class QuadprogSolver(QPSolver):
-    """quadprog (Goldfarb-Idnani); bounds and rows as ``[I; -I; -G] v >= [lower; -upper; -h]``."""
-
-    name = "quadprog"
-
-    def __init__(self, n: int) -> None:
-        super().__init__(n)
-        import quadprog
-
-        self._quadprog = quadprog
-        eye = np.eye(self.n)
-        self._C = np.hstack((eye, -eye))
-
-    def _solve(self, problem: QPProblem) -> tuple[np.ndarray | None, str, bool]:
-        finite_lower = np.isfinite(problem.lower)
-        finite_upper = np.isfinite(problem.upper)
-        mask = np.concatenate((finite_lower, finite_upper))
-        b = np.concatenate((problem.lower, -problem.upper))[mask]
-        C = self._C if mask.all() else self._C[:, mask]
-        if problem.G is not None and problem.h is not None:
-            C = np.hstack((C, -problem.G.T))
-            b = np.concatenate((b, -problem.h))
-        try:
-            if b.size == 0:
-                x = self._quadprog.solve_qp(problem.H, -problem.c)[0]
-            else:
-                x = self._quadprog.solve_qp(problem.H, -problem.c, C, b, 0)[0]
-        except ValueError as exc:  # quadprog signals infeasible / not PD this way
-            return None, f"quadprog: {exc}", False
-        return np.array(x, dtype=np.float64), "solved", True
-
+SOLVER_NAMES: tuple[str, ...] = ("osqp", "daqp", "quadprog", "proxqp")
+"""The native back-ends."""
 
 _SOLVERS: dict[str, type[QPSolver]] = {
     "osqp": OsqpSolver,
     "daqp": DaqpSolver,
     "quadprog": QuadprogSolver,
+    "proxqp": ProxqpSolver,
 }
+
+_MODULES: dict[str, str] = {"proxqp": "proxsuite"}
+"""The package a native back-end imports, where it is not the back-end's name."""
 
 
 _INSTALL_HINTS: dict[str, str] = {
     "osqp": "it is a dependency of predforce: pip install osqp (or reinstall predforce)",
     "daqp": "it is a dependency of predforce: pip install daqp (or reinstall predforce)",
     "quadprog": "install the extra: pip install 'predforce[quadprog]' (or choose osqp, daqp)",
+    "proxqp": "install the extra: pip install 'predforce[solvers]' (or choose osqp, daqp)",
     "qpsolvers": "it is a dependency of predforce: pip install qpsolvers (or reinstall predforce)",
 }
 """What to install for each back-end, named in the error when its package is missing."""
 
 _MORE_QPSOLVERS = "more: pip install 'predforce[solvers]' (proxqp, clarabel, piqp)"
-
-QPSOLVERS_PREFIX = "qpsolvers:"
 
 
 def is_solver_name(value: object) -> bool:
@@ -380,7 +113,7 @@ def _qpsolvers_module(field: str, name: str) -> Any:
 def installed_solver_names() -> tuple[str, ...]:
     """Every back-end that can be made here: the native names whose package imports, then
     ``qpsolvers:<name>`` for each of ``qpsolvers.available_solvers``."""
-    native = tuple(n for n in SOLVER_NAMES if importlib.util.find_spec(n) is not None)
+    native = tuple(n for n in SOLVER_NAMES if importlib.util.find_spec(_MODULES.get(n, n)))
     try:
         import qpsolvers
     except ImportError:
@@ -415,11 +148,14 @@ def require_solver(name: str, field: str = "solver") -> None:
             f"valid: {', '.join(SOLVER_CHOICES)} (installed: "
             f"{', '.join(installed_solver_names())})",
         )
+    package = _MODULES.get(name, name)
     try:
-        importlib.import_module(name)
+        importlib.import_module(package)
     except ImportError as error:
         raise ConfigError(
-            field, name, f"the {name} package is not installed ({error}); {_INSTALL_HINTS[name]}"
+            field,
+            name,
+            f"the {package} package is not installed ({error}); {_INSTALL_HINTS[name]}",
         ) from None
 
 
@@ -439,10 +175,6 @@ def make_solver(name: str, nv: int, **options: Any) -> QPSolver:
     """
     require_solver(name)
     if name.startswith(QPSOLVERS_PREFIX):
-        # Imported here: the adapter module imports this one (QPSolver), and qpsolvers
-        # itself takes ~0.35 s to import (it loads every installed solver).
-        from predforce.control.qp.qpsolvers_backend import QpsolversSolver
-
         return QpsolversSolver(nv, name[len(QPSOLVERS_PREFIX) :], **options)
     try:
         return _SOLVERS[name](nv, **options)
