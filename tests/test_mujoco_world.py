@@ -209,10 +209,10 @@ def test_without_mujoco_the_cli_says_how_to_install_it(
 @pytest.mark.parametrize(
     ("name", "normal_ratio_max"),
     [
-        ("hinge-panel", 0.05),  # measured 0.013 (about 2 s of wall time)
-        ("sliding-mast", 0.05),  # 0.006
-        pytest.param("coilable-mast", 0.05, marks=pytest.mark.slow),  # 0.018, 9 s simulated
-        # after the latch the tangent turns: 0.093 in the kinematic world too, 0.141 here
+        ("hinge-panel", 0.05),  # measured 0.010 (about 2 s of wall time)
+        ("sliding-mast", 0.05),  # 0.0055
+        pytest.param("coilable-mast", 0.05, marks=pytest.mark.slow),  # 0.014, 9 s simulated
+        # after the latch the tangent turns: 0.096 in the kinematic world too, 0.140 here
         ("hinge-then-slide", 0.2),
     ],
 )
@@ -228,8 +228,8 @@ def test_every_mechanism_scenario_completes_in_mujoco_within_the_force_figures(
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ["panda", "ur5"])
 def test_the_admittance_completes_the_sliding_mast_at_a_slow_command(robot: str) -> None:
-    """The velocity-controlled arm's admittance (README: measured 0.045 / 0.070 on the
-    Panda, 0.036 / 0.041 on the UR5); at the default command speed it does not settle."""
+    """The velocity-controlled arm's admittance (README: measured 0.026 / 0.069 on the
+    Panda, 0.034 / 0.041 on the UR5); at the default command speed it does not settle."""
     scenario = load_scenario("sliding-mast").with_overrides(
         world="mujoco",
         robot=robot,
