@@ -1,0 +1,119 @@
+"""The arm's capsules with the bodies around it, and the distances of every pair that counts.
+
+One ``pin.GeometryModel`` holds the arm's capsules (:mod:`predforce.robots.collision_geometry`)
+and the obstacles (attached to the universe); its collision pairs are the arm's self pairs
+and every moving capsule against every obstacle (less the exempt ones: the grasping
+capsules against the structure they hold). :meth:`CollisionScene.update` places the
+capsules from the joint placements of a ``pin.Data`` that forward kinematics has filled
+and computes every pair's signed distance with coal (negative: penetration depth).
+
+Both the controller (the velocity-damper rows) and the simulated world (the logged
+clearance) use it; the world also moves obstacles (the truss members) every cycle.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from predforce.robots.arm import Robot
+from predforce.robots.collision_geometry import ArmCollisionModel, arm_collision_model
+from predforce.robots.obstacles import Obstacle
+
+
+class CollisionScene:
+    """The arm and its obstacles; pair distances at the last :meth:`update`.
+
+    Args:
+        robot: the arm.
+        obstacles: bodies fixed in the world (or moved with :meth:`move_obstacle`).
+        self_collision: check the arm's own non-adjacent pairs too.
+        exempt: per obstacle index, the arm capsule indices not checked against it.
+        fixed_links: also pair capsules on the universe (the base) with obstacles; no
+            joint moves them, so a controller leaves them out, a clearance check keeps them.
+        arm: the arm's collision model (default :func:`arm_collision_model`).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        obstacles: Sequence[Obstacle] = (),
+        *,
+        self_collision: bool = True,
+        exempt: dict[int, Collection[int]] | None = None,
+        fixed_links: bool = False,
+        arm: ArmCollisionModel | None = None,
+    ) -> None:
+        self.robot = robot
+        self.arm = arm if arm is not None else arm_collision_model(robot)
+        self.obstacles = tuple(obstacles)
+        geometry = self.arm.copy()
+        n_arm = self.arm.count
+        for obstacle in self.obstacles:
+            geometry.addGeometryObject(
+                pin.GeometryObject(f"obstacle_{obstacle.name}", 0, 0, obstacle.placement, obstacle.shape)
+            )
+        pairs = list(self.arm.self_pairs) if self_collision else []
+        exempt = exempt or {}
+        joints = [int(o.parentJoint) for o in geometry.geometryObjects]
+        for k in range(len(self.obstacles)):
+            skip = set(exempt.get(k, ()))
+            pairs += [
+                (i, n_arm + k)
+                for i in range(n_arm)
+                if i not in skip and (fixed_links or joints[i] != 0)
+            ]
+        for i, j in pairs:
+            geometry.addCollisionPair(pin.CollisionPair(i, j))
+        self.geometry_model = geometry
+        self.geometry_data = pin.GeometryData(geometry)
+        for request in self.geometry_data.distanceRequests:
+            request.enable_signed_distance = True
+        self.pairs: tuple[tuple[int, int], ...] = tuple(pairs)
+        self.pair_joints = np.array([(joints[i], joints[j]) for i, j in pairs], dtype=np.intp).reshape(-1, 2)
+        names = list(self.arm.link_names) + [o.name for o in self.obstacles]
+        self.pair_names: tuple[str, ...] = tuple(f"{names[i]}-{names[j]}" for i, j in pairs)
+        self.distances_m = np.full(len(pairs), np.inf)
+        self._results = self.geometry_data.distanceResults
+        self._n_arm = n_arm
+
+    @property
+    def count(self) -> int:
+        """Number of pairs."""
+        return len(self.pairs)
+
+    def move_obstacle(self, index: int, placement: pin.SE3) -> None:
+        """Place obstacle ``index`` at ``placement`` from the next :meth:`update` on."""
+        self.geometry_model.geometryObjects[self._n_arm + index].placement = placement
+
+    def update(self, data: pin.Data) -> np.ndarray:
+        """Every pair's signed distance [m] (P,) at the joint placements ``data.oMi``.
+
+        ``data`` must hold forward kinematics of the arm (``pin.forwardKinematics`` or
+        ``pin.computeJointJacobians``) at the configuration of interest.
+        """
+        pin.updateGeometryPlacements(self.robot.model, data, self.geometry_model, self.geometry_data)
+        if self.pairs:
+            pin.computeDistances(self.geometry_model, self.geometry_data)
+            self.distances_m[:] = [result.min_distance for result in self._results]
+        return self.distances_m
+
+    def witness(self, pair: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(nearest point on the first body, on the second, unit normal from the first to
+        the second) of ``pair`` at the last :meth:`update`, in the world [m]."""
+        result = self._results[pair]
+        return (
+            np.array(result.getNearestPoint1()),
+            np.array(result.getNearestPoint2()),
+            np.array(result.normal),
+        )
+
+    def clearance(self, data: pin.Data) -> tuple[float, int]:
+        """(smallest distance [m], its pair index); (inf, -1) without pairs."""
+        distances = self.update(data)
+        if not self.pairs:
+            return float("inf"), -1
+        pair = int(np.argmin(distances))
+        return float(distances[pair]), pair
