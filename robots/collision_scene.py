@@ -76,7 +76,8 @@ class CollisionScene:
         names = list(self.arm.link_names) + [o.name for o in self.obstacles]
         self.pair_names: tuple[str, ...] = tuple(f"{names[i]}-{names[j]}" for i, j in pairs)
         self.distances_m = np.full(len(pairs), np.inf)
-        self._results = self.geometry_data.distanceResults
+        # Wrappers of the results, taken once: reading them is then ~0.1 us a pair.
+        self._results = list(self.geometry_data.distanceResults)
         self._n_arm = n_arm
 
     @property

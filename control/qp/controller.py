@@ -47,6 +47,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from predforce.control.qp.collision import CollisionConstraint
 from predforce.control.qp.configuration import Configuration
 from predforce.control.qp.limits import ConfigurationLimit, VelocityLimit
 from predforce.control.qp.problem import QPProblem
@@ -93,6 +94,8 @@ class ArmController:
             is brought back (capped at its ``v_max``) [rad/s].
         recovery_weight: ``w_r`` of the recovery term.
         solver_options: passed to :func:`make_solver` (OSQP tolerances, ...).
+        collision: the collision-avoidance rows ``G v <= h`` (velocity damper against the
+            arm itself and fixed obstacles), or None for a box QP.
 
     Raises:
         ConfigError: for any invalid parameter.
@@ -113,9 +116,13 @@ class ArmController:
         recovery_speed_rad_per_s: float = 0.2,
         recovery_weight: float = 0.01,
         solver_options: dict | None = None,
+        collision: CollisionConstraint | None = None,
     ) -> None:
         if not isinstance(robot, Robot):
             raise ConfigError("robot", robot, "must be a predforce.robots.arm.Robot")
+        if collision is not None and not isinstance(collision, CollisionConstraint):
+            raise ConfigError("collision", collision, "must be a CollisionConstraint or None")
+        self.collision = collision
         self.robot = robot
         self.configuration = Configuration(robot)
         self.frame_task = FrameTask(position_weight, orientation_weight)
@@ -238,6 +245,9 @@ class ArmController:
         np.minimum(bounds, self._bounds_ceiling, out=bounds)
         if self._acceleration_limited:
             self._limit_acceleration(bounds, dt_s)
+        if self.collision is not None:  # the damper rows, from this cycle's kinematics
+            G, h = self.collision.rows(config.data)
+            return QPProblem(H, c, bounds[0], bounds[1], G, h)
         return QPProblem(H, c, bounds[0], bounds[1])
 
     def _limit_acceleration(self, bounds: np.ndarray, dt_s: float) -> None:

@@ -1,0 +1,141 @@
+"""Collision avoidance as QP rows: the velocity damper on the nearest pairs.
+
+For a pair of bodies a (on the arm) and b (on the arm, or a fixed obstacle: ``J_b = 0``) at
+signed distance ``d`` with nearest points ``p_a``, ``p_b`` and unit normal ``n`` from a to
+b, the distance changes at ``d' = n^T (J_b(p_b) - J_a(p_a)) v``. Within the influence
+distance ``d_i`` the damper bounds how fast the pair may close:
+
+.. math::  n^\\top (J_a(p_a) - J_b(p_b))\\, v \\le \\xi \\frac{d - d_s}{d_i - d_s}
+
+so the closing speed falls to zero at the security margin ``d_s`` (and below it the pair
+must part at that rate). ``J(p)`` is the point Jacobian ``J_lin - [p - o]_x J_ang`` of the
+body's joint (origin ``o``), in world axes; the rows are built from the WORLD-frame joint
+Jacobians that the controller's kinematics already holds (``data.J``).
+
+The row count is fixed (``max_rows``, the nearest pairs within ``d_i``; the rest padded as
+``G = 0, h = 1``), so a back-end sets up once. Defaults, measured on the Panda unfolding a
+hinged panel next to the bus (docs/method.md, "Collision avoidance"): ``d_i = 0.06 m``,
+``d_s = 0.01 m``, ``xi = 0.5 m/s``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from predforce.errors import ConfigError, check_number
+from predforce.robots.arm import Robot
+from predforce.robots.collision_scene import CollisionScene
+from predforce.robots.obstacles import Obstacle
+
+_NEXT, _LAST = [1, 2, 0], [2, 0, 1]  # a x b = a[next] b[last] - a[last] b[next] (np.cross: ~15 us)
+
+INFLUENCE_DISTANCE_M: float = 0.06
+"""``d_i``: pairs farther apart than this give no row [m]."""
+SECURITY_MARGIN_M: float = 0.01
+"""``d_s``: the distance at which a pair may close no further [m]."""
+DAMPER_GAIN_M_PER_S: float = 0.5
+"""``xi``: closing speed allowed at ``d_i`` (falling linearly to 0 at ``d_s``) [m/s]."""
+MAX_ROWS: int = 8
+"""Rows per cycle: the nearest pairs within ``d_i``."""
+BINDING_TOLERANCE_M_PER_S: float = 1e-4
+"""A row counts as binding when ``G v`` is this close to ``h`` [m/s]."""
+
+
+class CollisionConstraint:
+    """The damper rows of the arm against itself and fixed obstacles, ``max_rows`` a cycle.
+
+    Args:
+        robot: the arm.
+        obstacles: fixed bodies in the world (the satellite bus, a scenario's fixed bodies).
+        self_collision: rows for the arm's own non-adjacent pairs too.
+        influence_distance_m: ``d_i`` > ``d_s``.
+        security_margin_m: ``d_s`` >= 0.
+        gain_m_per_s: ``xi`` > 0.
+        max_rows: ``M`` >= 1.
+
+    Raises:
+        ConfigError: for a bad parameter.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        obstacles: Sequence[Obstacle] = (),
+        *,
+        self_collision: bool = True,
+        influence_distance_m: float = INFLUENCE_DISTANCE_M,
+        security_margin_m: float = SECURITY_MARGIN_M,
+        gain_m_per_s: float = DAMPER_GAIN_M_PER_S,
+        max_rows: int = MAX_ROWS,
+    ) -> None:
+        self.influence_m = check_number("influence_distance_m", influence_distance_m, positive=True)
+        self.security_m = check_number("security_margin_m", security_margin_m)
+        if self.security_m >= self.influence_m:
+            raise ConfigError("security_margin_m", security_margin_m, "must be < influence_distance_m")
+        self.gain_m_per_s = check_number("gain_m_per_s", gain_m_per_s, positive=True)
+        if isinstance(max_rows, bool) or not isinstance(max_rows, int) or max_rows < 1:
+            raise ConfigError("max_rows", max_rows, "must be an integer >= 1")
+        self.scene = CollisionScene(robot, obstacles, self_collision=self_collision)
+        self.max_rows = max_rows
+        self.model = robot.model
+        self._slope = self.gain_m_per_s / (self.influence_m - self.security_m)
+        # The dofs that move each joint's body (its support); none for the universe (0).
+        self._support = np.zeros((robot.model.njoints, robot.nv))
+        for joint in range(1, robot.model.njoints):
+            for moving in robot.model.supports[joint][1:]:
+                self._support[joint, int(robot.model.idx_vs[moving])] = 1.0
+        self.G = np.zeros((max_rows, robot.nv))
+        self.h = np.ones(max_rows)
+        self.rows_pairs = np.full(max_rows, -1, dtype=np.intp)
+        """The pair of each row at the last :meth:`rows` (-1: a padded row)."""
+        self.nearest_m = float("inf")
+        """The smallest pair distance at the last :meth:`rows` [m]."""
+
+    def rows(self, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
+        """(G (M, nv), h (M,)) at the joint placements and Jacobians of ``data``.
+
+        ``data`` must hold ``pin.computeJointJacobians`` at the current ``q`` (the
+        controller's :class:`Configuration` does that every cycle). The arrays are this
+        object's own, rewritten at the next call.
+        """
+        distances = self.scene.update(data)
+        G, h = self.G, self.h
+        G[:] = 0.0
+        h[:] = 1.0
+        self.rows_pairs[:] = -1
+        if not self.scene.count:
+            return G, h
+        near = np.flatnonzero(distances < self.influence_m)
+        self.nearest_m = float(distances.min())
+        if near.size > self.max_rows:
+            near = near[np.argpartition(distances[near], self.max_rows - 1)[: self.max_rows]]
+        k = near.size
+        if k == 0:
+            return G, h
+        points, normals = np.empty((2 * k, 3)), np.empty((2 * k, 3))
+        for row, pair in enumerate(near):
+            points[row], points[k + row], normals[row] = self.scene.witness(int(pair))
+        normals[k:] = normals[:k]
+        # n^T J(p) of a point p on joint j's body, from the WORLD-frame Jacobians (twists at
+        # the world origin, data.J): n^T J_lin + (p x n)^T J_ang over the dofs that move j;
+        # the rows of a (first k) and of b (last k) in one product.
+        J = data.J
+        joints = self.scene.pair_joints[near]
+        moments = points[:, _NEXT] * normals[:, _LAST] - points[:, _LAST] * normals[:, _NEXT]
+        both = normals @ J[:3] + moments @ J[3:]
+        both *= self._support[np.concatenate((joints[:, 0], joints[:, 1]))]
+        np.subtract(both[:k], both[k:], out=G[:k])
+        h[:k] = self._slope * (distances[near] - self.security_m)
+        self.rows_pairs[:k] = near
+        return G, h
+
+    def binding(self, v: np.ndarray) -> int:
+        """The pair whose row holds ``v`` at its limit (the nearest such), or -1."""
+        rows = np.flatnonzero((self.rows_pairs >= 0) & (self.G @ v >= self.h - BINDING_TOLERANCE_M_PER_S))
+        if rows.size == 0:
+            return -1
+        distances = self.scene.distances_m[self.rows_pairs[rows]]
+        return int(self.rows_pairs[rows[np.argmin(distances)]])
