@@ -181,6 +181,8 @@ class OnboardLoop:
         self.guard.anchor(-self.dt_s, point)
         self.stale_cycles = self.qp_failures = 0
         self.events = []
+        if self.arm.collision is not None:
+            self.arm.collision.reset()
         self._was_stale = False
         self._ready = True
 
@@ -284,6 +286,10 @@ class OnboardLoop:
         self._qp_ok = result.success
         if not result.success:
             self.qp_failures += 1
+        if self.arm.collision is not None:
+            hold = self.arm.collision.observe(result.v)
+            if hold is not None:
+                self.events.append(f"t={t_s:.3f} s: {hold}")
         return OnboardOutput(
             result.v,
             self._p_arm,

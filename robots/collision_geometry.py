@@ -67,6 +67,53 @@ def fit_capsule(points: np.ndarray) -> Capsule:
     return min(fits, key=_volume)
 
 
+@dataclass(frozen=True)
+class OrientedBox:
+    """A box of edge lengths ``size_m`` along the columns of ``rotation``, centred."""
+
+    center_m: np.ndarray
+    rotation: np.ndarray
+    size_m: np.ndarray
+
+    def placement(self) -> pin.SE3:
+        """The box's frame."""
+        return pin.SE3(self.rotation, self.center_m)
+
+    def shape(self) -> coal.Box:
+        """The coal shape (placed by :meth:`placement`)."""
+        return coal.Box(*self.size_m)
+
+    @property
+    def volume(self) -> float:
+        """[m^3]."""
+        return float(np.prod(self.size_m))
+
+
+def fit_box(points: np.ndarray) -> OrientedBox:
+    """The box along the principal directions of the points (N, 3) that holds them all."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    center = points.mean(axis=0)
+    _, _, axes = np.linalg.svd(points - center, full_matrices=False)
+    rotation = axes.T.copy()
+    if np.linalg.det(rotation) < 0.0:
+        rotation[:, 2] *= -1.0
+    local = (points - center) @ rotation
+    low, high = local.min(axis=0), local.max(axis=0)
+    size = np.maximum(high - low, 2e-4)
+    return OrientedBox(center + rotation @ (0.5 * (low + high)), rotation, size)
+
+
+BOX_PREFERENCE: float = 0.7
+"""A link gets a box instead of a capsule when the box holds its points in less than this
+fraction of the capsule's volume (flat parts: a gripper's hand, a flange)."""
+
+
+def fit_link(points: np.ndarray) -> Capsule | OrientedBox:
+    """The tighter primitive for a link's points: a capsule, or a box when much smaller."""
+    capsule, box = fit_capsule(points), fit_box(points)
+    return box if box.volume < BOX_PREFERENCE * _volume(capsule) else capsule
+
+
 def _volume(capsule: Capsule) -> float:
     length = float(np.linalg.norm(capsule.b_m - capsule.a_m))
     return np.pi * capsule.radius_m**2 * (length + 4.0 / 3.0 * capsule.radius_m)
@@ -197,13 +244,13 @@ def _fit(robot: Robot, srdf: str) -> _Fitted:
     geometry = pin.GeometryModel()
     links: list[str] = []
     for frame_id, clouds in by_frame.items():
-        capsule = fit_capsule(np.vstack(clouds))
+        primitive = fit_link(np.vstack(clouds))
         frame = robot.model.frames[frame_id]
         links.append(str(frame.name))
         geometry.addGeometryObject(
             pin.GeometryObject(
-                f"{frame.name}_capsule", frame.parentJoint, frame_id, capsule.placement(),
-                capsule.shape(),
+                f"{frame.name}_{type(primitive).__name__.lower()}", frame.parentJoint,
+                frame_id, primitive.placement(), primitive.shape(),
             )  # fmt: skip
         )
     joints = [int(obj.parentJoint) for obj in geometry.geometryObjects]

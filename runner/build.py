@@ -29,19 +29,23 @@ from predforce.control.modes import (
 from predforce.control.modes.manual import RateControl
 from predforce.control.onboard import OnboardLoop
 from predforce.control.qp import ArmController, solve_ik
+from predforce.control.qp.collision import CollisionConstraint
 from predforce.control.rule import RateLimit
 from predforce.control.supervisor import SafetySupervisor, SupervisorLimits, supervisor_limits
 from predforce.control.switch import CommandSwitch, SwitchParams
 from predforce.control.tangent import TangentEstimator, make_estimator
 from predforce.errors import ConfigError, UnreachableError
 from predforce.robots.arm import Robot, load_robot
+from predforce.robots.obstacles import Obstacle, obstacles_from_spec
 from predforce.robots.paths import ConstraintPath
 from predforce.robots.placement import base_pose
 from predforce.scenario import Scenario
 from predforce.worlds.faulty_device import DisconnectingSource
+from predforce.worlds.clearance import ClearanceMonitor, bus_obstacle
 from predforce.worlds.kinematic import KinematicWorld
 from predforce.worlds.link import Link
 from predforce.worlds.model_error import designed_and_true_paths
+from predforce.worlds.satellite import SatelliteGeometry
 from predforce.worlds.operators import (
     OPERATOR_MODELS,
     AssistedOperator,
@@ -299,7 +303,9 @@ def build_onboard(scenario: Scenario, setup: RunSetup) -> OnboardLoop:
         else None
     )
     return OnboardLoop(
-        ArmController(setup.robot, solver=scenario.solver),
+        ArmController(
+            setup.robot, solver=scenario.solver, collision=build_collision(scenario, setup)
+        ),
         command_rate(scenario),
         scenario.dt_s,
         build_measurement_guard(scenario),
@@ -308,6 +314,21 @@ def build_onboard(scenario: Scenario, setup: RunSetup) -> OnboardLoop:
         supervisor=supervisor,
         initial_tangent=initial_tangent(scenario, setup),
     )
+
+
+def known_obstacles(scenario: Scenario, setup: RunSetup) -> list[Obstacle]:
+    """The fixed bodies the controller knows: the bus drawn for the designed path (the
+    structure as designed, which is what the controller may know) and ``fixed_bodies``."""
+    bus = bus_obstacle(SatelliteGeometry.for_path(setup.nominal_path))
+    return [bus, *obstacles_from_spec(list(scenario.fixed_bodies))]
+
+
+def build_collision(scenario: Scenario, setup: RunSetup) -> CollisionConstraint | None:
+    """The QP's collision rows (arm, bus, fixed bodies), or None with
+    ``collision_avoidance: false``."""
+    if not scenario.collision_avoidance:
+        return None
+    return CollisionConstraint(setup.robot, known_obstacles(scenario, setup))
 
 
 def command_rate(scenario: Scenario) -> RateLimit:
@@ -399,6 +420,17 @@ def build_world(scenario: Scenario, setup: RunSetup) -> KinematicWorld:
         setup.grasp_rotation0,
         scenario.stiffness_n_per_m,
         scenario.rotational_stiffness_n_m_per_rad,
+        clearance=build_clearance(scenario, setup),
+    )
+
+
+def build_clearance(scenario: Scenario, setup: RunSetup) -> ClearanceMonitor:
+    """The world's clearance monitor: the designed bus, the true truss, the fixed bodies."""
+    return ClearanceMonitor(
+        setup.robot,
+        SatelliteGeometry.for_path(setup.nominal_path),
+        SatelliteGeometry.for_path(setup.true_path),
+        obstacles_from_spec(list(scenario.fixed_bodies)),
     )
 
 

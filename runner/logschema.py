@@ -116,6 +116,18 @@ def tail_blocks() -> tuple[ColumnBlock, ...]:
             "N",
             "the applied force along the true tangent, and the size of the rest (truth)",
         ),
+        ColumnBlock(
+            "clearance",
+            ("clearance_m",),
+            "m",
+            "the arm's smallest distance from the scene or itself, true q and s (< 0: penetration)",
+        ),
+        ColumnBlock(
+            "collision_hold",
+            ("collision_hold",),
+            "",
+            "1: the collision rows hold the arm back at the margin (the tool lags its command)",
+        ),
     )
 
 

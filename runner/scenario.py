@@ -19,6 +19,7 @@ import yaml
 from predforce.control.tangent import make_estimator
 from predforce.errors import ConfigError, check_in_range
 from predforce.robots.arm import ROBOT_NAMES, arm_spec, load_robot
+from predforce.robots.obstacles import obstacles_from_spec
 from predforce.robots.paths import path_from_spec
 from predforce.worlds.model_error import perturb_path_spec
 
@@ -166,6 +167,12 @@ class Scenario:
     """Measurement guard: jump tolerance of Pt between cycles, plus 8.5 noise sigmas [m]."""
     max_point_speed_m_per_s: float = 0.5
     """Measurement guard: fastest plausible speed of the point of action [m/s]."""
+    collision_avoidance: bool = True
+    """The QP keeps the arm clear of itself, the bus and ``fixed_bodies`` (velocity-damper
+    rows, docs/method.md); false: the box QP alone, for comparison."""
+    fixed_bodies: tuple[Mapping[str, Any], ...] = ()
+    """Fixed bodies besides the satellite bus: boxes, spheres, capsules in the world
+    (``predforce.robots.obstacles``); the arm keeps clear of them, the clearance counts them."""
 
     def with_overrides(self, **overrides: Any) -> Scenario:
         """A copy with some fields replaced (``None`` values are ignored), re-validated."""
@@ -320,6 +327,9 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     if "faults" in data:
         faults = data["faults"]
         kwargs["faults"] = faults if isinstance(faults, Faults) else _faults(faults)
+    if "fixed_bodies" in data:
+        obstacles_from_spec(data["fixed_bodies"])
+        kwargs["fixed_bodies"] = tuple(dict(entry) for entry in data["fixed_bodies"])
     if kwargs.get("dt_s", 0.001) > kwargs.get("duration_s", 20.0):
         raise ConfigError("dt_s", kwargs.get("dt_s"), "must not exceed duration_s")
     _check_estimator(kwargs)
@@ -402,7 +412,7 @@ def _switches_of(data: Mapping[str, Any]) -> dict[str, Any]:
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ConfigError("seed", seed, "must be an integer >= 0")
         kwargs["seed"] = seed
-    for name in ("stop_on_completion", "delay_compensation", "supervised"):
+    for name in ("stop_on_completion", "delay_compensation", "supervised", "collision_avoidance"):
         if name in data:
             if not isinstance(data[name], bool):
                 raise ConfigError(name, data[name], "must be true or false")
@@ -482,6 +492,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
             data[key] = list(data[key])
     data["estimator_params"] = dict(scenario.estimator_params)
     data["faults"] = asdict(scenario.faults)
+    data["fixed_bodies"] = json.loads(json.dumps(list(scenario.fixed_bodies)))
     return data
 
 

@@ -284,6 +284,8 @@ class _RowPlan(NamedTuple):
     cmd: slice
     meas_reject: int
     stale_hold: int
+    clearance_m: int
+    collision_hold: int
 
     @classmethod
     def of(cls, slots: RowSlots, nq: int) -> _RowPlan:
@@ -341,6 +343,8 @@ def _fill_row(
     row[plan.cmd] = out.p_cmd
     row[plan.meas_reject] = 0 if rejected is None else _REJECT_CODES[rejected]
     row[plan.stale_hold] = g.stale_hold or out.stale_hold
+    row[plan.clearance_m] = world.clearance_m
+    row[plan.collision_hold] = onboard.arm.collision is not None and onboard.arm.collision.holding
 
 
 def _assist_row(row: np.ndarray, plan: _RowPlan, g: GroundOutput) -> None:
@@ -407,6 +411,9 @@ def _run_summary(
         },
         "stale_hold_cycles": ground.stale_cycles + onboard.stale_cycles,
         "events": (onboard.events + ground.events + _supervisor_lines(onboard))[:100],
+        "collision_avoidance": onboard.arm.collision is not None,
+        "collision_hold_cycles": 0 if onboard.arm.collision is None else onboard.arm.collision.hold_cycles,
+        "min_clearance_m": _min_clearance(log),
         "checkpoint": False,
     }
     if ground.commander is not None:
@@ -414,6 +421,13 @@ def _run_summary(
     elif onboard.supervisor is not None:
         summary["supervisor_events"] = event_records(onboard.supervisor.events)
     return summary
+
+
+def _min_clearance(log: RunLog) -> float | None:
+    """The smallest ``clearance_m`` of the run [m] (None: no row has one)."""
+    clearance = log.column("clearance_m")
+    finite = clearance[np.isfinite(clearance)]
+    return float(finite.min()) if finite.size else None
 
 
 def _stall(

@@ -16,6 +16,7 @@ import pinocchio as pin
 
 from predforce.control.onboard import SensorSample
 from predforce.robots.arm import Robot
+from predforce.worlds.clearance import ClearanceMonitor
 from predforce.worlds.sensor import PointSensor
 from predforce.worlds.truss import PlantState, TrussPlant
 
@@ -31,6 +32,8 @@ class KinematicWorld:
         grasp_rotation: the grasp orientation at ``s = 0`` (the tool's, at zero torque).
         stiffness_n_per_m: ``fp`` of the grasp spring [N/m].
         rotational_stiffness_n_m_per_rad: ``k_rot`` of the grasp spring [N m/rad].
+        clearance: the monitor of the arm's true clearance from the scene, or None (then
+            ``clearance_m`` stays NaN).
     """
 
     name = "kinematic"
@@ -44,6 +47,7 @@ class KinematicWorld:
         grasp_rotation: np.ndarray,
         stiffness_n_per_m: float,
         rotational_stiffness_n_m_per_rad: float,
+        clearance: ClearanceMonitor | None = None,
     ) -> None:
         self.robot = robot
         self.plant = plant
@@ -58,6 +62,12 @@ class KinematicWorld:
         self.state: PlantState = plant.state
         tool = self._tool()
         self.p_tool, self.rotation_tool = tool.translation.copy(), tool.rotation.copy()
+        self.clearance = clearance
+        self.clearance_m = float("nan")
+        """The arm's smallest distance from the scene or itself after the last step [m]."""
+        self.clearance_pair = ""
+        """The pair that gave it (``link-body``)."""
+        self._update_clearance()
 
     def _tool(self) -> pin.SE3:
         pin.framesForwardKinematics(self.robot.model, self._data, self.q)
@@ -87,10 +97,16 @@ class KinematicWorld:
         tool = self._tool()
         self.p_tool, self.rotation_tool = tool.translation, tool.rotation
         state = self.state
+        self._update_clearance()
         self.force_n = self.stiffness_n_per_m * (self.p_tool - state.point)
         self.torque_n_m = self.rotational_stiffness * pin.log3(
             tool.rotation @ (state.rotation @ self.grasp_rotation).T
         )
+
+    def _update_clearance(self) -> None:
+        """The true clearance at the arm's joints and the structure's arc length now."""
+        if self.clearance is not None:
+            self.clearance_m, self.clearance_pair = self.clearance.clearance(self.q, self.state.s_m)
 
     def advance(self, dt_s: float) -> None:
         """The plant moves under the cycle's force and torque."""

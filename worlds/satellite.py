@@ -6,8 +6,11 @@ or mast) at ``s = 0``; :meth:`SatelliteGeometry.members_at` moves them with the
 path's rigid motion ``x(s) = R(s) x(0) + t(s)``. The bus is fixed.
 
 * hinge: a rectangular panel truss from the hinge axis to the grasp (the grasp is
-  the middle of the outer edge), width = radius, 3 bays; the stowed panel lies on
-  the bus face it turns away from; the hinge axis segment spans the panel width.
+  the middle of the outer edge), width = radius, 3 bays; the stowed panel stands off
+  the bus face it turns away from by :data:`PANEL_STANDOFF_M` (at least), room for the
+  gripper that holds its grasp (with the panel flat on the face, every preset arm's hand
+  cut into the bus at the start: the Panda's link7 mesh by 6 mm); the hinge axis segment
+  spans the panel width.
 * slide: a square-section mast stub ending at the grasp (telescopic mast), the bus
   behind its root.
 * screw: a triangular-section coilable mast about the screw axis, whose tip ring
@@ -29,6 +32,11 @@ from predforce.robots.paths.hinge import HingePath
 from predforce.robots.paths.path import ConstraintPath, FloatArray, perpendicular_unit
 from predforce.robots.paths.screw import ScrewPath
 from predforce.robots.paths.slide import SlidePath
+
+
+PANEL_STANDOFF_M: float = 0.06
+"""Smallest gap between a stowed hinged panel and the bus face [m]: a gripper at the grasp
+(a hand about 0.05 m thick about the tool axis) stays clear of the bus."""
 
 
 def _prism_members(base: FloatArray, tip: FloatArray, n_bays: int) -> list[FloatArray]:
@@ -155,7 +163,7 @@ class SatelliteGeometry:
         p0 = hinge.start_point
         members[-1:] = [np.stack([b0, p0]), np.stack([p0, b1])]  # outer batten through the grasp
         depth = 0.8 * r
-        gap = 0.02 * r
+        gap = max(0.02 * r, PANEL_STANDOFF_M)
         center = c + 0.5 * r * u - sigma * v * (0.5 * depth + gap)
         rot = np.column_stack([u, k, -v])
         return cls(

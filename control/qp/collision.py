@@ -7,8 +7,12 @@ distance ``d_i`` the damper bounds how fast the pair may close:
 
 .. math::  n^\\top (J_a(p_a) - J_b(p_b))\\, v \\le \\xi \\frac{d - d_s}{d_i - d_s}
 
-so the closing speed falls to zero at the security margin ``d_s`` (and below it the pair
-must part at that rate). ``J(p)`` is the point Jacobian ``J_lin - [p - o]_x J_ang`` of the
+so the closing speed falls to zero at the security margin ``d_s``. Inside the margin (a
+start that is already too close, a disturbance) the row asks no more than "no closer"
+(``h = 0``), never a push apart: the arm holds a grasp, and a push would pull the tool off
+it (measured: a start 43 mm deep, pushed out at the damper's rate, drew 46 N instead of
+10). With every ``h >= 0``, ``v = 0`` satisfies every row, so the rows alone never make
+the QP infeasible. ``J(p)`` is the point Jacobian ``J_lin - [p - o]_x J_ang`` of the
 body's joint (origin ``o``), in world axes; the rows are built from the WORLD-frame joint
 Jacobians that the controller's kinematics already holds (``data.J``).
 
@@ -42,6 +46,10 @@ MAX_ROWS: int = 8
 """Rows per cycle: the nearest pairs within ``d_i``."""
 BINDING_TOLERANCE_M_PER_S: float = 1e-4
 """A row counts as binding when ``G v`` is this close to ``h`` [m/s]."""
+HOLD_BAND_M: float = 0.005
+"""A binding row of a pair closer than ``d_s`` plus this holds the arm back [m]."""
+HOLD_RELEASE_CYCLES: int = 100
+"""A hold ends after this many cycles without one (one event per hold)."""
 
 
 class CollisionConstraint:
@@ -93,6 +101,11 @@ class CollisionConstraint:
         """The pair of each row at the last :meth:`rows` (-1: a padded row)."""
         self.nearest_m = float("inf")
         """The smallest pair distance at the last :meth:`rows` [m]."""
+        self.holding = False
+        """The rows hold the arm back near the margin (a hold began, not yet released)."""
+        self.hold_cycles = 0
+        """Cycles in which a row held the arm back near the margin."""
+        self._free_cycles = 0
 
     def rows(self, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
         """(G (M, nv), h (M,)) at the joint placements and Jacobians of ``data``.
@@ -128,7 +141,7 @@ class CollisionConstraint:
         both = normals @ J[:3] + moments @ J[3:]
         both *= self._support[np.concatenate((joints[:, 0], joints[:, 1]))]
         np.subtract(both[:k], both[k:], out=G[:k])
-        h[:k] = self._slope * (distances[near] - self.security_m)
+        np.maximum(self._slope * (distances[near] - self.security_m), 0.0, out=h[:k])
         self.rows_pairs[:k] = near
         return G, h
 
@@ -139,3 +152,31 @@ class CollisionConstraint:
             return -1
         distances = self.scene.distances_m[self.rows_pairs[rows]]
         return int(self.rows_pairs[rows[np.argmin(distances)]])
+
+    def observe(self, v: np.ndarray) -> str | None:
+        """Note the cycle's solution ``v``; the report of a hold that begins, else None.
+
+        A hold: a row binds for a pair within ``d_s + HOLD_BAND_M``: the commanded motion
+        would bring the pair closer than the margin, and the QP stops it there (the tool
+        lags its command instead of cutting in). It is reported, never silent.
+        """
+        pair = self.binding(v)
+        if pair >= 0 and self.scene.distances_m[pair] < self.security_m + HOLD_BAND_M:
+            self.hold_cycles += 1
+            self._free_cycles = 0
+            if not self.holding:
+                self.holding = True
+                return (
+                    f"collision hold: {self.scene.pair_names[pair]} at "
+                    f"{self.scene.distances_m[pair] * 1000:.1f} mm, the command would bring it "
+                    f"closer than the {self.security_m * 1000:.0f} mm margin; the tool lags"
+                )
+            return None
+        self._free_cycles += 1
+        if self.holding and self._free_cycles >= HOLD_RELEASE_CYCLES:
+            self.holding = False
+        return None
+
+    def reset(self) -> None:
+        """Forget the holds (a new run)."""
+        self.holding, self.hold_cycles, self._free_cycles = False, 0, 0

@@ -1,0 +1,82 @@
+"""The arm's true clearance from the scene, every cycle (the ``clearance_m`` log column).
+
+The smallest signed distance between the arm's capsules (:mod:`predforce.robots.collision_geometry`)
+and the scene, at the TRUE joints ``q`` and the mechanism's TRUE arc length ``s``:
+
+* the satellite bus (the box drawn for the designed path: the bus does not move, the
+  model error is in the mechanism),
+* the truss members of the moving structure at ``s`` (of the true path, as capsules of
+  :data:`TRUSS_MEMBER_RADIUS_M`, the radius the viewer draws), except against the
+  grasping capsules (the tool's joint), which hold the handle,
+* the scenario's fixed bodies,
+* and the arm's own non-adjacent pairs.
+
+Negative means penetration (its depth). The base's capsules count too (no joint moves
+them, but a fixed body placed through the base is a collision all the same).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from predforce.robots.arm import Robot
+from predforce.robots.collision_geometry import arm_collision_model
+from predforce.robots.collision_scene import CollisionScene
+from predforce.robots.obstacles import Obstacle, box_obstacle, capsule_obstacle
+from predforce.worlds.satellite import SatelliteGeometry
+
+TRUSS_MEMBER_RADIUS_M: float = 0.005
+"""Radius of a truss member [m] (viz/scene.py draws them so)."""
+
+
+def bus_obstacle(geometry: SatelliteGeometry) -> Obstacle:
+    """The satellite bus of ``geometry`` as a box obstacle."""
+    return box_obstacle("bus", geometry.bus_center, geometry.bus_size, geometry.bus_rotation)
+
+
+class ClearanceMonitor:
+    """The true clearance of the arm: bus, truss at ``s``, fixed bodies, itself.
+
+    Args:
+        robot: the arm.
+        bus: the designed path's satellite geometry (its bus box), or None for no bus.
+        truss: the true path's satellite geometry (its members move with ``s``), or None.
+        fixed_bodies: the scenario's other fixed bodies.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        bus: SatelliteGeometry | None,
+        truss: SatelliteGeometry | None,
+        fixed_bodies: Sequence[Obstacle] = (),
+    ) -> None:
+        self.robot = robot
+        self._data = robot.model.createData()
+        fixed = ([] if bus is None else [bus_obstacle(bus)]) + list(fixed_bodies)
+        members = np.zeros((0, 2, 3)) if truss is None else truss.members
+        self._truss = truss
+        self._members0 = [
+            capsule_obstacle(f"truss{i}", a, b, TRUSS_MEMBER_RADIUS_M) for i, (a, b) in enumerate(members)
+        ]
+        self._placements0 = [member.placement for member in self._members0]
+        self._first_member = len(fixed)
+        scene_obstacles = fixed + self._members0
+        arm = arm_collision_model(robot)
+        exempt = {self._first_member + i: arm.grasping for i in range(len(self._members0))}
+        self.scene = CollisionScene(robot, scene_obstacles, exempt=exempt, fixed_links=True, arm=arm)
+
+    def clearance(self, q: np.ndarray, s_m: float) -> tuple[float, str]:
+        """(smallest signed distance [m], the pair's name) at joints ``q`` and arc length
+        ``s_m``; (inf, "") when nothing is checked."""
+        if self._truss is not None and self._members0:
+            R, t = self._truss.path.rigid_transform(s_m)
+            motion = pin.SE3(R, t)
+            for i, placement in enumerate(self._placements0):
+                self.scene.move_obstacle(self._first_member + i, motion * placement)
+        pin.forwardKinematics(self.robot.model, self._data, q)
+        distance, pair = self.scene.clearance(self._data)
+        return distance, ("" if pair < 0 else self.scene.pair_names[pair])
