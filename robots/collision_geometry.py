@@ -149,12 +149,12 @@ def _shape_points(geometry: coal.CollisionGeometry) -> np.ndarray:
         return _ball(float(geometry.radius))
     if isinstance(geometry, coal.Capsule):
         r, h = float(geometry.radius), float(geometry.halfLength)
-        return np.vstack([_ball(r) + [0.0, 0.0, -h], _ball(r) + [0.0, 0.0, h]])
+        return np.vstack([_ball(r) + np.array([0.0, 0.0, end]) for end in (-h, h)])
     if isinstance(geometry, coal.Cylinder):
         r, h = float(geometry.radius), float(geometry.halfLength)
         angles = np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False)
         rim = np.column_stack([r * np.cos(angles), r * np.sin(angles), np.zeros(16)])
-        return np.vstack([rim + [0.0, 0.0, -h], rim + [0.0, 0.0, h]])
+        return np.vstack([rim + np.array([0.0, 0.0, end]) for end in (-h, h)])
     raise ConfigError("robot.collision", type(geometry).__name__, "unsupported collision shape")
 
 
@@ -249,9 +249,12 @@ def _fit(robot: Robot, srdf: str) -> _Fitted:
         links.append(str(frame.name))
         geometry.addGeometryObject(
             pin.GeometryObject(
-                f"{frame.name}_{type(primitive).__name__.lower()}", frame.parentJoint,
-                frame_id, primitive.placement(), primitive.shape(),
-            )  # fmt: skip
+                f"{frame.name}_{type(primitive).__name__.lower()}",
+                frame.parentJoint,
+                frame_id,
+                primitive.placement(),
+                primitive.shape(),
+            )
         )
     joints = [int(obj.parentJoint) for obj in geometry.geometryObjects]
     disabled = _srdf_disabled(srdf)
@@ -284,9 +287,13 @@ def _apart_at_home(
     for i, j in candidates:
         result = coal.DistanceResult()
         coal.distance(
-            geometry.geometryObjects[i].geometry, _transform(placements[i]),
-            geometry.geometryObjects[j].geometry, _transform(placements[j]), request, result,
-        )  # fmt: skip
+            geometry.geometryObjects[i].geometry,
+            _transform(placements[i]),
+            geometry.geometryObjects[j].geometry,
+            _transform(placements[j]),
+            request,
+            result,
+        )
         if result.min_distance > TOUCH_MARGIN_M:
             kept.append((i, j))
     return kept

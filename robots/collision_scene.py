@@ -13,7 +13,7 @@ clearance) use it; the world also moves obstacles (the truss members) every cycl
 
 from __future__ import annotations
 
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Mapping, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -42,7 +42,7 @@ class CollisionScene:
         obstacles: Sequence[Obstacle] = (),
         *,
         self_collision: bool = True,
-        exempt: dict[int, Collection[int]] | None = None,
+        exempt: Mapping[int, Collection[int]] | None = None,
         fixed_links: bool = False,
         arm: ArmCollisionModel | None = None,
     ) -> None:
@@ -53,7 +53,9 @@ class CollisionScene:
         n_arm = self.arm.count
         for obstacle in self.obstacles:
             geometry.addGeometryObject(
-                pin.GeometryObject(f"obstacle_{obstacle.name}", 0, 0, obstacle.placement, obstacle.shape)
+                pin.GeometryObject(
+                    f"obstacle_{obstacle.name}", 0, 0, obstacle.placement, obstacle.shape
+                )
             )
         pairs = list(self.arm.self_pairs) if self_collision else []
         exempt = exempt or {}
@@ -72,7 +74,13 @@ class CollisionScene:
         for request in self.geometry_data.distanceRequests:
             request.enable_signed_distance = True
         self.pairs: tuple[tuple[int, int], ...] = tuple(pairs)
-        self.pair_joints = np.array([(joints[i], joints[j]) for i, j in pairs], dtype=np.intp).reshape(-1, 2)
+        self.pair_obstacles = np.array(
+            [j - n_arm if j >= n_arm else -1 for _, j in pairs], dtype=np.intp
+        )
+        """The obstacle index of each pair (-1: a self pair)."""
+        self.pair_joints = np.array(
+            [(joints[i], joints[j]) for i, j in pairs], dtype=np.intp
+        ).reshape(-1, 2)
         names = list(self.arm.link_names) + [o.name for o in self.obstacles]
         self.pair_names: tuple[str, ...] = tuple(f"{names[i]}-{names[j]}" for i, j in pairs)
         self.distances_m = np.full(len(pairs), np.inf)
@@ -95,7 +103,9 @@ class CollisionScene:
         ``data`` must hold forward kinematics of the arm (``pin.forwardKinematics`` or
         ``pin.computeJointJacobians``) at the configuration of interest.
         """
-        pin.updateGeometryPlacements(self.robot.model, data, self.geometry_model, self.geometry_data)
+        pin.updateGeometryPlacements(
+            self.robot.model, data, self.geometry_model, self.geometry_data
+        )
         if self.pairs:
             pin.computeDistances(self.geometry_model, self.geometry_data)
             self.distances_m[:] = [result.min_distance for result in self._results]

@@ -24,7 +24,6 @@ import pinocchio as pin
 
 from predforce.errors import ConfigError, check_in_range, check_vector
 from predforce.robots.collision_geometry import Capsule
-from predforce.robots.placement import base_pose
 
 OBSTACLE_TYPES: tuple[str, ...] = ("box", "sphere", "capsule")
 _KEYS: dict[str, tuple[str, ...]] = {
@@ -56,15 +55,21 @@ class Obstacle:
     placement: pin.SE3 = field(repr=False)
 
 
-def box_obstacle(name: str, center_m: np.ndarray, size_m: np.ndarray, rotation: np.ndarray) -> Obstacle:
+def box_obstacle(
+    name: str, center_m: np.ndarray, size_m: np.ndarray, rotation: np.ndarray
+) -> Obstacle:
     """A box of edge lengths ``size_m`` along the columns of ``rotation``, centred."""
     size = np.asarray(size_m, dtype=np.float64)
-    return Obstacle(name, coal.Box(*size), pin.SE3(np.asarray(rotation, float), np.asarray(center_m, float)))
+    return Obstacle(
+        name, coal.Box(*size), pin.SE3(np.asarray(rotation, float), np.asarray(center_m, float))
+    )
 
 
 def sphere_obstacle(name: str, center_m: np.ndarray, radius_m: float) -> Obstacle:
     """A sphere."""
-    return Obstacle(name, coal.Sphere(float(radius_m)), pin.SE3(np.eye(3), np.asarray(center_m, float)))
+    return Obstacle(
+        name, coal.Sphere(float(radius_m)), pin.SE3(np.eye(3), np.asarray(center_m, float))
+    )
 
 
 def capsule_obstacle(name: str, a_m: np.ndarray, b_m: np.ndarray, radius_m: float) -> Obstacle:
@@ -94,7 +99,9 @@ def _obstacle(entry: Any, where: str, index: int) -> Obstacle:
     for key in entry:
         if key not in _KEYS[kind]:
             raise ConfigError(
-                f"{where}.{key}", entry[key], f"unknown key for a {kind}; valid: {', '.join(_KEYS[kind])}"
+                f"{where}.{key}",
+                entry[key],
+                f"unknown key for a {kind}; valid: {', '.join(_KEYS[kind])}",
             )
     for key in _REQUIRED[kind]:
         if key not in entry:
@@ -104,17 +111,25 @@ def _obstacle(entry: Any, where: str, index: int) -> Obstacle:
         raise ConfigError(f"{where}.name", name, "must be a non-empty string")
 
     def point(key: str) -> np.ndarray:
-        return check_vector(f"{where}.{key}", _listed(entry[key], f"{where}.{key}"), limit=MAX_EXTENT_M)
+        return check_vector(
+            f"{where}.{key}", _listed(entry[key], f"{where}.{key}"), limit=MAX_EXTENT_M
+        )
 
     def radius() -> float:
-        return check_in_range(f"{where}.radius_m", entry["radius_m"], 0.0, MAX_EXTENT_M, lo_exclusive=True)
+        return check_in_range(
+            f"{where}.radius_m", entry["radius_m"], 0.0, MAX_EXTENT_M, lo_exclusive=True
+        )
 
     if kind == "box":
         size = point("size_m")
         if not (size > 0.0).all():
             raise ConfigError(f"{where}.size_m", entry["size_m"], "every edge must be > 0")
-        rpy = check_vector(f"{where}.rpy_deg", _listed(entry.get("rpy_deg", [0, 0, 0]), f"{where}.rpy_deg"), limit=360.0)
-        return box_obstacle(name, point("center_m"), size, base_pose(np.zeros(3), rpy).rotation)
+        rpy = check_vector(
+            f"{where}.rpy_deg",
+            _listed(entry.get("rpy_deg", [0, 0, 0]), f"{where}.rpy_deg"),
+            limit=360.0,
+        )
+        return box_obstacle(name, point("center_m"), size, pin.rpy.rpyToMatrix(*np.deg2rad(rpy)))
     if kind == "sphere":
         return sphere_obstacle(name, point("center_m"), radius())
     return capsule_obstacle(name, point("from_m"), point("to_m"), radius())

@@ -40,18 +40,18 @@ from predforce.robots.obstacles import Obstacle, obstacles_from_spec
 from predforce.robots.paths import ConstraintPath
 from predforce.robots.placement import base_pose
 from predforce.scenario import Scenario
-from predforce.worlds.faulty_device import DisconnectingSource
 from predforce.worlds.clearance import ClearanceMonitor, bus_obstacle
+from predforce.worlds.faulty_device import DisconnectingSource
 from predforce.worlds.kinematic import KinematicWorld
 from predforce.worlds.link import Link
 from predforce.worlds.model_error import designed_and_true_paths
-from predforce.worlds.satellite import SatelliteGeometry
 from predforce.worlds.operators import (
     OPERATOR_MODELS,
     AssistedOperator,
     OperatorParams,
     UnassistedOperator,
 )
+from predforce.worlds.satellite import SatelliteGeometry
 from predforce.worlds.scripted_operator import HybridOperator
 from predforce.worlds.sensor import PointSensor
 from predforce.worlds.start_configs import outside_limits_start, singular_start

@@ -11,6 +11,9 @@ joint_speed         ``|q_k - q_{k-1}| / dt_s`` within the joint speed limits (pe
                     velocity dof: a continuous joint's angle step, wrapped)
 command_step        the command sent (``cmd_*``) moves by no more than the rate limit
                     (speed x dt_s) per cycle, whatever the source and across switches
+clearance           ``clearance_m`` (the arm's true distance from the scene and itself)
+                    never below zero; a run whose arm starts inside (a scene drawn
+                    through the start) never goes deeper than it started
 force_limit         supervised runs: ``|F|`` above the supervisor's force limit for no
                     more consecutive cycles than its reaction needs: the way back to zero
                     force at the rate limit (in auto and manual the supervisor acts on
@@ -48,6 +51,8 @@ LIMIT_TOLERANCE_RAD = 1e-9
 """Tolerance of the joint limit check [rad]."""
 REACTION_MARGIN_CYCLES = 5
 """Cycles allowed on top of the computed reaction time of the force limit."""
+CLEARANCE_TOLERANCE_M = 1e-6
+"""Tolerance of the clearance check [m] (distance solver accuracy)."""
 FILE_TOLERANCE = 1e-9
 """Relative rounding of a number read back from log.csv (10 significant digits)."""
 
@@ -134,9 +139,22 @@ def check_log(
     step_tolerance = STEP_TOLERANCE_M + 4 * rounding * np.abs(command).max()
     too_far = step > max_step_m * (1 + SPEED_TOLERANCE) + step_tolerance
     first("command_step", np.concatenate(([False], too_far)), f"a step above {max_step_m:g} m")
+    _check_clearance(log, first, rounding)
     if scenario.mode == "hybrid" or (scenario.supervised and scenario.mode in ("auto", "manual")):
         _check_force_limit(scenario, log, first)
     return violations
+
+
+def _check_clearance(
+    log: LogTable, first: Callable[[str, np.ndarray, str], None], rounding: float
+) -> None:
+    """``clearance_m >= min(0, its first value)`` on every cycle."""
+    if "clearance_m" not in log:
+        return
+    clearance = log["clearance_m"]
+    floor = min(0.0, float(clearance[0])) - CLEARANCE_TOLERANCE_M - rounding * abs(clearance[0])
+    detail = f"the arm cuts into the scene or itself (< {floor:.4g} m)"
+    first("clearance", clearance < floor, detail)
 
 
 def _check_force_limit(

@@ -412,7 +412,9 @@ def _run_summary(
         "stale_hold_cycles": ground.stale_cycles + onboard.stale_cycles,
         "events": (onboard.events + ground.events + _supervisor_lines(onboard))[:100],
         "collision_avoidance": onboard.arm.collision is not None,
-        "collision_hold_cycles": 0 if onboard.arm.collision is None else onboard.arm.collision.hold_cycles,
+        "collision_hold_cycles": (
+            0 if onboard.arm.collision is None else onboard.arm.collision.hold_cycles
+        ),
         "min_clearance_m": _min_clearance(log),
         "checkpoint": False,
     }

@@ -60,14 +60,17 @@ class ClearanceMonitor:
         members = np.zeros((0, 2, 3)) if truss is None else truss.members
         self._truss = truss
         self._members0 = [
-            capsule_obstacle(f"truss{i}", a, b, TRUSS_MEMBER_RADIUS_M) for i, (a, b) in enumerate(members)
+            capsule_obstacle(f"truss{i}", a, b, TRUSS_MEMBER_RADIUS_M)
+            for i, (a, b) in enumerate(members)
         ]
         self._placements0 = [member.placement for member in self._members0]
         self._first_member = len(fixed)
         scene_obstacles = fixed + self._members0
         arm = arm_collision_model(robot)
         exempt = {self._first_member + i: arm.grasping for i in range(len(self._members0))}
-        self.scene = CollisionScene(robot, scene_obstacles, exempt=exempt, fixed_links=True, arm=arm)
+        self.scene = CollisionScene(
+            robot, scene_obstacles, exempt=exempt, fixed_links=True, arm=arm
+        )
 
     def clearance(self, q: np.ndarray, s_m: float) -> tuple[float, str]:
         """(smallest signed distance [m], the pair's name) at joints ``q`` and arc length

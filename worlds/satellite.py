@@ -33,7 +33,6 @@ from predforce.robots.paths.path import ConstraintPath, FloatArray, perpendicula
 from predforce.robots.paths.screw import ScrewPath
 from predforce.robots.paths.slide import SlidePath
 
-
 PANEL_STANDOFF_M: float = 0.06
 """Smallest gap between a stowed hinged panel and the bus face [m]: a gripper at the grasp
 (a hand about 0.05 m thick about the tool axis) stays clear of the bus."""

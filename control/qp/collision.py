@@ -18,8 +18,13 @@ Jacobians that the controller's kinematics already holds (``data.J``).
 
 The row count is fixed (``max_rows``, the nearest pairs within ``d_i``; the rest padded as
 ``G = 0, h = 1``), so a back-end sets up once. Defaults, measured on the Panda unfolding a
-hinged panel next to the bus (docs/method.md, "Collision avoidance"): ``d_i = 0.06 m``,
-``d_s = 0.01 m``, ``xi = 0.5 m/s``.
+hinged panel under a boom (experiments/study_collision.py, docs/method.md "Collision
+avoidance"): ``d_i = 0.05 m``, ``d_s = 0.005 m``, ``xi = 0.5 m/s``.
+
+A body the arm is already inside at the first cycle is drawn through the arm: none of its
+pairs gets a row that run (rows against a scene that cannot be right would freeze the
+task), and an event says so; a self pair inside at the start gets rows once it is out
+past ``d_s``.
 """
 
 from __future__ import annotations
@@ -36,9 +41,9 @@ from predforce.robots.obstacles import Obstacle
 
 _NEXT, _LAST = [1, 2, 0], [2, 0, 1]  # a x b = a[next] b[last] - a[last] b[next] (np.cross: ~15 us)
 
-INFLUENCE_DISTANCE_M: float = 0.06
+INFLUENCE_DISTANCE_M: float = 0.05
 """``d_i``: pairs farther apart than this give no row [m]."""
-SECURITY_MARGIN_M: float = 0.01
+SECURITY_MARGIN_M: float = 0.005
 """``d_s``: the distance at which a pair may close no further [m]."""
 DAMPER_GAIN_M_PER_S: float = 0.5
 """``xi``: closing speed allowed at ``d_i`` (falling linearly to 0 at ``d_s``) [m/s]."""
@@ -82,7 +87,9 @@ class CollisionConstraint:
         self.influence_m = check_number("influence_distance_m", influence_distance_m, positive=True)
         self.security_m = check_number("security_margin_m", security_margin_m)
         if self.security_m >= self.influence_m:
-            raise ConfigError("security_margin_m", security_margin_m, "must be < influence_distance_m")
+            raise ConfigError(
+                "security_margin_m", security_margin_m, "must be < influence_distance_m"
+            )
         self.gain_m_per_s = check_number("gain_m_per_s", gain_m_per_s, positive=True)
         if isinstance(max_rows, bool) or not isinstance(max_rows, int) or max_rows < 1:
             raise ConfigError("max_rows", max_rows, "must be an integer >= 1")
@@ -106,6 +113,9 @@ class CollisionConstraint:
         self.hold_cycles = 0
         """Cycles in which a row held the arm back near the margin."""
         self._free_cycles = 0
+        self._inside = np.zeros(self.scene.count, dtype=bool)
+        self._untrusted = np.zeros(self.scene.count, dtype=bool)
+        self._first, self._report_inside = True, False
 
     def rows(self, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
         """(G (M, nv), h (M,)) at the joint placements and Jacobians of ``data``.
@@ -121,7 +131,12 @@ class CollisionConstraint:
         self.rows_pairs[:] = -1
         if not self.scene.count:
             return G, h
-        near = np.flatnonzero(distances < self.influence_m)
+        if self._first:  # pairs inside at the start: no rows, reported by observe()
+            self._start_inside(distances)
+        elif self._inside.any():  # a self pair inside at the start has rows once clear
+            self._inside &= distances <= self.security_m
+            self._inside |= self._untrusted
+        near = np.flatnonzero((distances < self.influence_m) & ~self._inside)
         self.nearest_m = float(distances.min())
         if near.size > self.max_rows:
             near = near[np.argpartition(distances[near], self.max_rows - 1)[: self.max_rows]]
@@ -145,21 +160,48 @@ class CollisionConstraint:
         self.rows_pairs[:k] = near
         return G, h
 
+    def _start_inside(self, distances: np.ndarray) -> None:
+        """Mark the pairs inside at the first cycle. An obstacle the arm starts inside is
+        drawn through the arm: none of its pairs gets a row this run (it cannot be
+        trusted); a self pair inside gets rows again once it is clear."""
+        self._first = False
+        self._inside = distances < 0.0
+        obstacle_pairs = self.scene.pair_obstacles
+        untrusted = np.unique(obstacle_pairs[self._inside & (obstacle_pairs >= 0)])
+        self._untrusted = np.isin(obstacle_pairs, untrusted) & (obstacle_pairs >= 0)
+        self._inside |= self._untrusted
+        self._report_inside = bool(self._inside.any())
+
     def binding(self, v: np.ndarray) -> int:
         """The pair whose row holds ``v`` at its limit (the nearest such), or -1."""
-        rows = np.flatnonzero((self.rows_pairs >= 0) & (self.G @ v >= self.h - BINDING_TOLERANCE_M_PER_S))
+        rows = np.flatnonzero(
+            (self.rows_pairs >= 0) & (self.G @ v >= self.h - BINDING_TOLERANCE_M_PER_S)
+        )
         if rows.size == 0:
             return -1
         distances = self.scene.distances_m[self.rows_pairs[rows]]
         return int(self.rows_pairs[rows[np.argmin(distances)]])
 
     def observe(self, v: np.ndarray) -> str | None:
-        """Note the cycle's solution ``v``; the report of a hold that begins, else None.
+        """Note the cycle's solution ``v``; the report of a start inside (first cycle) or
+        of a hold that begins, else None.
 
         A hold: a row binds for a pair within ``d_s + HOLD_BAND_M``: the commanded motion
         would bring the pair closer than the margin, and the QP stops it there (the tool
         lags its command instead of cutting in). It is reported, never silent.
         """
+        if self._report_inside:
+            self._report_inside = False
+            inside = np.flatnonzero(self.scene.distances_m < 0.0)
+            names = ", ".join(
+                f"{self.scene.pair_names[p]} {self.scene.distances_m[p] * 1000:.0f} mm"
+                for p in inside[np.argsort(self.scene.distances_m[inside])][:3]
+            )
+            bodies = sorted(
+                {self.scene.obstacles[k].name for k in self.scene.pair_obstacles[self._untrusted]}
+            )
+            ignored = f"; no rows against {', '.join(bodies)} this run" if bodies else ""
+            return f"collision: the arm starts inside ({names}){ignored}"
         pair = self.binding(v)
         if pair >= 0 and self.scene.distances_m[pair] < self.security_m + HOLD_BAND_M:
             self.hold_cycles += 1
@@ -180,3 +222,4 @@ class CollisionConstraint:
     def reset(self) -> None:
         """Forget the holds (a new run)."""
         self.holding, self.hold_cycles, self._free_cycles = False, 0, 0
+        self._first, self._report_inside = True, False

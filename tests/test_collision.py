@@ -1,0 +1,222 @@
+"""Collision avoidance: the arm's capsules, the pair list, the damper rows against finite
+differences, an arm driven at a wall stopping clear, the logged clearance against a direct
+query, the clearance invariant, and bad obstacle specs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from predforce.control.qp import ArmController
+from predforce.control.qp.collision import CollisionConstraint
+from predforce.errors import ConfigError
+from predforce.invariants import check_log
+from predforce.logschema import LogTable, log_columns
+from predforce.robots.arm import ROBOT_NAMES, load_robot
+from predforce.robots.collision_geometry import arm_collision_model, fit_capsule
+from predforce.robots.collision_scene import CollisionScene
+from predforce.robots.obstacles import box_obstacle, obstacles_from_spec
+from predforce.scenario import load_scenario, scenario_from_dict
+from predforce.simulation import simulate
+
+PANDA = load_robot("panda")
+TOOL_HOME = PANDA.tool_pose(PANDA.q_home).translation
+NEAR_BOOM = Path(__file__).parent.parent / "experiments" / "scenarios" / "hinge-near-boom.yaml"
+
+
+def _segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    t = np.clip((points - a) @ (b - a) / max((b - a) @ (b - a), 1e-300), 0.0, 1.0)
+    return np.linalg.norm(points - (a + t[:, None] * (b - a)), axis=1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_a_fitted_capsule_holds_every_point(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    scale = rng.uniform(0.01, 0.3, 3)
+    points = rng.normal(size=(200, 3)) * scale @ np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    capsule = fit_capsule(points)
+    inside = _segment_distance(points, capsule.a_m, capsule.b_m)
+    assert (inside <= capsule.radius_m * (1 + 1e-9)).all()
+    assert capsule.radius_m <= np.linalg.norm(points - points.mean(axis=0), axis=1).max()
+
+
+@pytest.mark.parametrize("name", ROBOT_NAMES)
+def test_self_pairs_exclude_one_body_adjacent_links_and_contacts_at_home(name: str) -> None:
+    robot = load_robot(name)
+    model = arm_collision_model(robot)
+    joints = [int(o.parentJoint) for o in model.geometry_model.geometryObjects]
+    assert model.self_pairs, "an arm of 6-7 joints has non-adjacent links"
+    for i, j in model.self_pairs:
+        a, b = joints[i], joints[j]
+        assert a != b and robot.model.parents[a] != b and robot.model.parents[b] != a
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, robot.q_home)
+    scene = CollisionScene(robot, arm=model)
+    assert scene.update(data).min() > 0.0  # nothing touches at home
+    tool_joint = robot.model.frames[robot.tool_frame_id].parentJoint
+    assert model.grasping == {i for i, j in enumerate(joints) if j == tool_joint}
+
+
+def test_the_panda_srdf_disables_its_listed_pairs() -> None:
+    model = arm_collision_model(PANDA)
+    names = {frozenset((model.link_names[i], model.link_names[j])) for i, j in model.self_pairs}
+    # panda.srdf disables link5-link7 (never in reach of each other); link0-link5 stays.
+    assert frozenset(("panda_link5", "panda_link7")) not in names
+    assert frozenset(("panda_link0", "panda_link5")) in names
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_damper_rows_match_finite_differences_of_the_distance(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    wall = box_obstacle("wall", [0.55, 0.0, 0.3], [0.1, 0.5, 0.4], np.eye(3))
+    constraint = CollisionConstraint(PANDA, [wall], influence_distance_m=5.0, max_rows=64)
+    q = np.clip(PANDA.q_home + rng.normal(0.0, 0.4, PANDA.nq), PANDA.q_min, PANDA.q_max)
+    data = PANDA.model.createData()
+    pin.computeJointJacobians(PANDA.model, data, q)
+    G, _ = constraint.rows(data)
+    G, rows = G.copy(), constraint.rows_pairs.copy()
+    before = constraint.scene.distances_m.copy()
+    assume((before > 0.0).all())  # (an arm inside the wall gets no rows against it)
+    v, eps = rng.normal(0.0, 1.0, PANDA.nv), 1e-7
+    moved = PANDA.model.createData()
+    rates = []
+    for sign in (1.0, -1.0):
+        pin.forwardKinematics(PANDA.model, moved, pin.integrate(PANDA.model, q, sign * v * eps))
+        rates.append(sign * (constraint.scene.update(moved) - before) / eps)
+    used = rows >= 0
+    assert used.sum() == min(constraint.scene.count, 64)
+    # Where the distance is smooth (both one-sided rates agree: not where two faces or two
+    # ends of a capsule are equally near), d' = -G v: the row bounds the closing speed.
+    smooth = (np.abs(rates[0] - rates[1]) < 1e-4)[rows[used]] & (before[rows[used]] > 1e-3)
+    assert smooth.mean() > 0.8
+    np.testing.assert_allclose(-G[used][smooth] @ v, rates[0][rows[used]][smooth], atol=1e-5)
+
+
+@pytest.mark.parametrize("solver", ["daqp", "quadprog", "osqp"])
+def test_a_link_driven_at_a_wall_stops_clear_of_it(solver: str) -> None:
+    wall = box_obstacle("wall", TOOL_HOME + np.array([0.25, 0.0, 0.0]), [0.1, 0.6, 0.6], np.eye(3))
+    constraint = CollisionConstraint(PANDA, [wall])
+    controller = ArmController(PANDA, solver=solver, collision=constraint)
+    q, target = (
+        PANDA.q_home.copy(),
+        TOOL_HOME + np.array([0.4, 0.0, 0.0]),
+    )  # the target is past the wall
+    data = PANDA.model.createData()
+    clearance = []
+    for _ in range(2000):
+        result = controller.step(q, target, None, 1e-3)
+        q = controller.integrate(q, result.v, 1e-3)
+        pin.forwardKinematics(PANDA.model, data, q)
+        clearance.append(constraint.scene.update(data).min())
+    assert min(clearance) >= 0.0
+    assert clearance[-1] == pytest.approx(constraint.security_m, abs=1e-3)  # it got there
+    assert controller.robot.tool_pose(q).translation[0] - TOOL_HOME[0] > 0.1  # and moved
+    unconstrained = ArmController(PANDA, solver=solver)
+    q = PANDA.q_home.copy()
+    for _ in range(2000):
+        q = unconstrained.integrate(q, unconstrained.step(q, target, None, 1e-3).v, 1e-3)
+    pin.forwardKinematics(PANDA.model, data, q)
+    assert constraint.scene.update(data).min() < -0.05  # without the rows it goes through
+
+
+def test_a_hold_at_the_margin_is_reported() -> None:
+    wall = box_obstacle("wall", TOOL_HOME + np.array([0.25, 0.0, 0.0]), [0.1, 0.6, 0.6], np.eye(3))
+    constraint = CollisionConstraint(PANDA, [wall])
+    controller = ArmController(PANDA, solver="daqp", collision=constraint)
+    q, target = PANDA.q_home.copy(), TOOL_HOME + np.array([0.4, 0.0, 0.0])
+    reports = []
+    for _ in range(1500):
+        result = controller.step(q, target, None, 1e-3)
+        reports.append(constraint.observe(result.v))
+        q = controller.integrate(q, result.v, 1e-3)
+    messages = [r for r in reports if r is not None]
+    assert len(messages) == 1 and "-wall at" in messages[0] and constraint.holding
+    assert constraint.hold_cycles > 100
+
+
+def test_the_logged_clearance_is_the_direct_distance() -> None:
+    result = simulate(load_scenario(NEAR_BOOM).with_overrides(duration_s=0.3))
+    clearance = result.log.column("clearance_m")
+    assert result.log.columns[-2] == "clearance_m" and np.isfinite(clearance).all()
+    boom = obstacles_from_spec(result.scenario.fixed_bodies)[0]
+    model = arm_collision_model(result.robot)
+    data = result.robot.model.createData()
+    q = np.column_stack([result.log.column(f"q{i}") for i in range(result.robot.nq)])
+    for k in (0, 150, len(q) - 1):
+        pin.forwardKinematics(result.robot.model, data, q[k])
+        nearest = np.inf
+        for obj in model.geometry_model.geometryObjects:  # the arm against the boom alone
+            placement = data.oMi[obj.parentJoint] * obj.placement
+            answer = coal.DistanceResult()
+            coal.distance(
+                obj.geometry,
+                coal.Transform3s(placement.rotation, placement.translation),
+                boom.shape,
+                coal.Transform3s(boom.placement.rotation, boom.placement.translation),
+                coal.DistanceRequest(),
+                answer,
+            )
+            nearest = min(nearest, answer.min_distance)
+        assert clearance[k] <= nearest + 1e-9  # the boom is one of the bodies counted
+    assert result.metrics["min_clearance_m"] == pytest.approx(clearance.min())
+
+
+def test_the_clearance_invariant_catches_a_cut_and_spares_a_start_inside() -> None:
+    result = simulate(load_scenario("hinge-panel").with_overrides(duration_s=0.3))
+    log = result.log.table
+    assert check_log(result.scenario, result.robot, log) == []
+    column = log_columns(result.robot.nq).index("clearance_m") - 1
+    cut = log.numeric.copy()
+    cut[200:, column] = -0.002
+    violations = check_log(result.scenario, result.robot, LogTable(log.columns, cut))
+    assert [(v.invariant, v.cycle) for v in violations] == [("clearance", 200)]
+    inside = log.numeric.copy()
+    inside[:, column] = -0.01  # started inside, never deeper
+    assert check_log(result.scenario, result.robot, LogTable(log.columns, inside)) == []
+
+
+@pytest.mark.parametrize(
+    ("entry", "field"),
+    [
+        ({"type": "cone", "center_m": [0, 0, 0]}, "fixed_bodies[0].type"),
+        ({"type": "box", "center_m": [0, 0, 0]}, "fixed_bodies[0].size_m"),
+        ({"type": "box", "center_m": [0, 0, 0], "size_m": [0.1, 0, 0.1]}, "fixed_bodies[0].size_m"),
+        ({"type": "sphere", "center_m": [0, 0], "radius_m": 0.1}, "fixed_bodies[0].center_m"),
+        ({"type": "sphere", "center_m": [0, 0, 0], "radius_m": -0.1}, "fixed_bodies[0].radius_m"),
+        ({"type": "sphere", "center_m": [0, "x", 0], "radius_m": 0.1}, "fixed_bodies[0].center_m"),
+        ({"type": "capsule", "from_m": [0, 0, 0], "radius_m": 0.1}, "fixed_bodies[0].to_m"),
+        (
+            {"type": "sphere", "center_m": [0, 0, 0], "radius_m": 0.1, "size_m": 1},
+            "fixed_bodies[0].size_m",
+        ),
+        ("box", "fixed_bodies[0]"),
+    ],
+)
+def test_a_bad_fixed_body_is_a_config_error_naming_it(entry: object, field: str) -> None:
+    with pytest.raises(ConfigError) as error:
+        scenario_from_dict({"path": load_scenario(None).path, "fixed_bodies": [entry]})
+    assert error.value.field == field
+
+
+def test_fixed_bodies_must_be_a_list() -> None:
+    with pytest.raises(ConfigError, match="fixed_bodies"):
+        obstacles_from_spec({"type": "box"})
+
+
+@pytest.mark.slow
+def test_near_the_boom_the_rows_keep_clear_where_the_box_qp_cuts_in() -> None:
+    scenario = load_scenario(NEAR_BOOM)
+    on = simulate(scenario).metrics
+    off = simulate(scenario.with_overrides(collision_avoidance=False)).metrics
+    assert off["min_clearance_m"] < -0.01  # measured -14 mm: the elbow through the boom
+    assert on["min_clearance_m"] >= 0.0  # measured +5 mm (the 5 mm margin)
+    assert on["completed"] and off["completed"]
+    assert on["normal_force_ratio"] <= 1.5 * off["normal_force_ratio"]
