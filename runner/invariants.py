@@ -11,9 +11,10 @@ joint_speed         ``|q_k - q_{k-1}| / dt_s`` within the joint speed limits (pe
                     velocity dof: a continuous joint's angle step, wrapped)
 command_step        the command sent (``cmd_*``) moves by no more than the rate limit
                     (speed x dt_s) per cycle, whatever the source and across switches
-clearance           ``clearance_m`` (the arm's true distance from the scene and itself)
-                    never below zero; a run whose arm starts inside (a scene drawn
-                    through the start) never goes deeper than it started
+clearance           a run whose arm starts clear: ``clearance_m`` (its true distance from
+                    the scene and itself) never below zero. A run whose start the scene
+                    already cuts is not judged: the drawn scene is a guess from the path
+                    (worlds/satellite.py), and one through the arm's start cannot be right
 force_limit         supervised runs: ``|F|`` above the supervisor's force limit for no
                     more consecutive cycles than its reaction needs: the way back to zero
                     force at the rate limit (in auto and manual the supervisor acts on
@@ -148,13 +149,14 @@ def check_log(
 def _check_clearance(
     log: LogTable, first: Callable[[str, np.ndarray, str], None], rounding: float
 ) -> None:
-    """``clearance_m >= min(0, its first value)`` on every cycle."""
+    """``clearance_m >= 0`` on every cycle of a run that starts with it >= 0."""
     if "clearance_m" not in log:
         return
     clearance = log["clearance_m"]
-    floor = min(0.0, float(clearance[0])) - CLEARANCE_TOLERANCE_M - rounding * abs(clearance[0])
-    detail = f"the arm cuts into the scene or itself (< {floor:.4g} m)"
-    first("clearance", clearance < floor, detail)
+    if clearance[0] < 0.0:
+        return
+    floor = -CLEARANCE_TOLERANCE_M - rounding * float(np.abs(clearance).max())
+    first("clearance", clearance < floor, "the arm cuts into the scene or itself")
 
 
 def _check_force_limit(

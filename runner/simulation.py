@@ -416,6 +416,7 @@ def _run_summary(
             0 if onboard.arm.collision is None else onboard.arm.collision.hold_cycles
         ),
         "min_clearance_m": _min_clearance(log),
+        "start_clearance_m": float(log.column("clearance_m")[0]) if len(log) else None,
         "checkpoint": False,
     }
     if ground.commander is not None:

@@ -48,7 +48,8 @@ def test_a_log_is_written_and_read_back_by_name(tmp_path: Path) -> None:
     np.testing.assert_array_equal(table.vector("f")[0], [11.0, 12.0, 13.0])  # fx after 11 others
     np.testing.assert_array_equal(table.joints[1], np.arange(14, 21) + 0.5)
     assert table.block("deflection").shape == (2, 6)
-    assert table["f_across"][0] == len(log.columns) - 2
+    assert table["f_across"][0] == log.columns.index("f_across") - 1  # numeric: no "mode"
+    assert table["collision_hold"][0] == len(log.columns) - 2  # the last column
 
 
 def test_a_table_of_the_wrong_width_is_refused() -> None:
