@@ -121,6 +121,17 @@ class CollisionScene:
             np.array(result.normal),
         )
 
+    def fill_witnesses(self, pairs: np.ndarray, points: np.ndarray, normals: np.ndarray) -> None:
+        """:meth:`witness` of ``k`` pairs into arrays (the hot path's form): ``points[i]``
+        and ``points[k + i]`` the nearest points of pair ``pairs[i]`` on its first and
+        second body, ``normals[i]`` its normal, each in the first 3 columns [m]."""
+        k, results = len(pairs), self._results
+        for row, pair in enumerate(pairs):
+            result = results[pair]
+            points[row, :3] = result.getNearestPoint1()
+            points[k + row, :3] = result.getNearestPoint2()
+            normals[row, :3] = result.normal
+
     def clearance(self, data: pin.Data) -> tuple[float, int]:
         """(smallest distance [m], its pair index); (inf, -1) without pairs."""
         distances = self.update(data)

@@ -39,8 +39,6 @@ from predforce.robots.arm import Robot
 from predforce.robots.collision_scene import CollisionScene
 from predforce.robots.obstacles import Obstacle
 
-_NEXT, _LAST = [1, 2, 0], [2, 0, 1]  # a x b = a[next] b[last] - a[last] b[next] (np.cross: ~15 us)
-
 INFLUENCE_DISTANCE_M: float = 0.05
 """``d_i``: pairs farther apart than this give no row [m]."""
 SECURITY_MARGIN_M: float = 0.005
@@ -102,6 +100,7 @@ class CollisionConstraint:
         for joint in range(1, robot.model.njoints):
             for moving in robot.model.supports[joint][1:]:
                 self._support[joint, int(robot.model.idx_vs[moving])] = 1.0
+        self._points, self._normals = np.zeros((2 * max_rows, 6)), np.zeros((2 * max_rows, 6))
         self.G = np.zeros((max_rows, robot.nv))
         self.h = np.ones(max_rows)
         self.rows_pairs = np.full(max_rows, -1, dtype=np.intp)
@@ -143,17 +142,19 @@ class CollisionConstraint:
         k = near.size
         if k == 0:
             return G, h
-        points, normals = np.empty((2 * k, 3)), np.empty((2 * k, 3))
-        for row, pair in enumerate(near):
-            points[row], points[k + row], normals[row] = self.scene.witness(int(pair))
-        normals[k:] = normals[:k]
+        # Witness points of a (first k) and of b (last k), normals, each twice over in
+        # (x, y, z, x, y, z): p x n then takes three slices (np.cross: ~20 us here).
+        points, normals = self._points[: 2 * k], self._normals[: 2 * k]
+        self.scene.fill_witnesses(near, points, normals)
+        normals[k:, :3] = normals[:k, :3]
+        points[:, 3:] = points[:, :3]
+        normals[:, 3:] = normals[:, :3]
+        moments = points[:, 1:4] * normals[:, 2:5] - points[:, 2:5] * normals[:, 1:4]
         # n^T J(p) of a point p on joint j's body, from the WORLD-frame Jacobians (twists at
-        # the world origin, data.J): n^T J_lin + (p x n)^T J_ang over the dofs that move j;
-        # the rows of a (first k) and of b (last k) in one product.
+        # the world origin, data.J): n^T J_lin + (p x n)^T J_ang over the dofs that move j.
         J = data.J
         joints = self.scene.pair_joints[near]
-        moments = points[:, _NEXT] * normals[:, _LAST] - points[:, _LAST] * normals[:, _NEXT]
-        both = normals @ J[:3] + moments @ J[3:]
+        both = normals[:, :3] @ J[:3] + moments @ J[3:]
         both *= self._support[np.concatenate((joints[:, 0], joints[:, 1]))]
         np.subtract(both[:k], both[k:], out=G[:k])
         np.maximum(self._slope * (distances[near] - self.security_m), 0.0, out=h[:k])
