@@ -442,14 +442,31 @@ def test_unlimited_joints_never_violate() -> None:
 # ----------------------------------------------------------------------------- closed loop
 
 
-def _closed_loop(name: str) -> dict[str, Any]:
+def _closed_loop(name: str, collision_avoidance: bool = False) -> dict[str, Any]:
+    """The default hinge moved to the arm's home tool point. The QP's collision rows are
+    off by default here: the bus drawn for such a path is a guess (worlds/satellite.py)
+    that some of these arms' links must cut (measured, rows on: ur3_limited's upper arm
+    held at 7 mm from the bus for the rest of the run, where the box QP cuts 32 mm in;
+    bravo7's link3-link5 held at the margin, normal_force_ratio 0.026); the hold is the
+    reported outcome (``test_a_path_through_the_drawn_bus_is_held_and_reported``)."""
     from predforce.invariants import check_invariants
     from predforce.simulation import simulate
 
     field = ARMS[name]
-    result = simulate(load_scenario().with_overrides(robot=field, path=hinge_at_home(field)))
+    scenario = load_scenario().with_overrides(
+        robot=field, path=hinge_at_home(field), collision_avoidance=collision_avoidance
+    )
+    result = simulate(scenario)
     assert check_invariants(result) == []
     return result.metrics
+
+
+def test_a_path_through_the_drawn_bus_is_held_and_reported() -> None:
+    metrics = _closed_loop("ur3_limited", collision_avoidance=True)
+    holds = [e for e in metrics["events"] if "collision hold: upper_arm_link-bus" in e]
+    assert holds and metrics["collision_hold_cycles"] > 10_000  # held, not cut
+    assert not metrics["completed"]
+    assert metrics["min_clearance_m"] > metrics["start_clearance_m"] - 1e-6  # no deeper
 
 
 @pytest.mark.parametrize("name", sorted(ARMS))

@@ -120,8 +120,10 @@ class ArmController:
     ) -> None:
         if not isinstance(robot, Robot):
             raise ConfigError("robot", robot, "must be a predforce.robots.arm.Robot")
-        if collision is not None and not isinstance(collision, CollisionConstraint):
-            raise ConfigError("collision", collision, "must be a CollisionConstraint or None")
+        if collision is not None and not (
+            isinstance(collision, CollisionConstraint) and collision.model is robot.model
+        ):
+            raise ConfigError("collision", collision, "must be a CollisionConstraint of this robot")
         self.collision = collision
         self.robot = robot
         self.configuration = Configuration(robot)
