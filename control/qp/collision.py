@@ -19,7 +19,10 @@ Jacobians that the controller's kinematics already holds (``data.J``).
 The row count is fixed (``max_rows``, the nearest pairs within ``d_i``; the rest padded as
 ``G = 0, h = 1``), so a back-end sets up once. Defaults, measured on the Panda unfolding a
 hinged panel under a boom (experiments/study_collision.py, docs/method.md "Collision
-avoidance"): ``d_i = 0.05 m``, ``d_s = 0.005 m``, ``xi = 0.5 m/s``.
+avoidance"): ``d_i = 0.04 m``, ``d_s = 0.005 m``, ``xi = 1 m/s``. A gentler damper (0.05 m,
+0.5 m/s) slows a supervisor's RELAX next to the bus (the default start has link6 9.3 mm
+from it: the force fell 0.40 N a cycle instead of the rate limit's 0.5); a stiffer one
+(0.03 m, 1 m/s) lets a 1 m/s approach overshoot the 5 mm margin to 1.2 mm.
 
 A body the arm is already inside at the first cycle is drawn through the arm: none of its
 pairs gets a row that run (rows against a scene that cannot be right would freeze the
@@ -39,11 +42,11 @@ from predforce.robots.arm import Robot
 from predforce.robots.collision_scene import CollisionScene
 from predforce.robots.obstacles import Obstacle
 
-INFLUENCE_DISTANCE_M: float = 0.05
+INFLUENCE_DISTANCE_M: float = 0.04
 """``d_i``: pairs farther apart than this give no row [m]."""
 SECURITY_MARGIN_M: float = 0.005
 """``d_s``: the distance at which a pair may close no further [m]."""
-DAMPER_GAIN_M_PER_S: float = 0.5
+DAMPER_GAIN_M_PER_S: float = 1.0
 """``xi``: closing speed allowed at ``d_i`` (falling linearly to 0 at ``d_s``) [m/s]."""
 MAX_ROWS: int = 8
 """Rows per cycle: the nearest pairs within ``d_i``."""
