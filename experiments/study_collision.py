@@ -27,7 +27,8 @@ KEYS = ("min_clearance_m", "normal_force_ratio", "completed", "collision_hold_cy
 SWEEP = (
     (0.06, 0.01, 0.5),
     (0.05, 0.005, 0.5),
-    (0.08, 0.005, 0.5),
+    (0.03, 0.005, 1.0),
+    (0.04, 0.005, 1.0),  # the default
     (0.05, 0.005, 1.0),
     (0.1, 0.01, 1.0),
 )
