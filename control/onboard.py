@@ -182,6 +182,8 @@ class OnboardLoop:
         self.guard.anchor(-self.dt_s, point)
         self.stale_cycles = self.qp_failures = 0
         self.events = []
+        if self.arm.collision is not None:
+            self.arm.collision.reset()
         self._was_stale = False
         self._ready = True
 
@@ -285,6 +287,10 @@ class OnboardLoop:
         self._qp_ok = result.success
         if not result.success:
             self.qp_failures += 1
+        if self.arm.collision is not None:
+            hold = self.arm.collision.observe(result.v)
+            if hold is not None:
+                self.events.append(f"t={t_s:.3f} s: {hold}")
         return OnboardOutput(
             result.v,
             self._p_arm,
@@ -359,7 +365,7 @@ def predictive_force_loop(
     max_command_speed_m_per_s: float = 0.25,
     max_command_rate_rad_per_s: float = 1.0,
     supervisor_profile: str | None = "lab-arm",
-    solver: str = "osqp",
+    solver: str = "daqp",
 ) -> OnboardLoop:
     """An on-board loop running the predictive-force rule on ``robot``, with defaults.
 
@@ -374,7 +380,7 @@ def predictive_force_loop(
         max_command_speed_m_per_s, max_command_rate_rad_per_s: the command's rate limit.
         supervisor_profile: the supervisor's limits (``lab-arm``, ``space-truss``), or None
             for none.
-        solver: the QP back-end (``osqp``, ``daqp``, ``quadprog``).
+        solver: the QP back-end (``daqp``, ``osqp``, ``quadprog``, ``proxqp``, ...).
     """
     tangent = check_unit_vector("initial_tangent", initial_tangent)
     limits = None if supervisor_profile is None else supervisor_limits(supervisor_profile)

@@ -125,7 +125,10 @@ def test_controller_agrees_with_daqp(name: str) -> None:
     """The arm controller on a qpsolvers back-end follows the same joint velocities as on
     DAQP over random target jumps."""
     robot = load_robot("panda")
-    ours, reference = ArmController(robot, solver=f"qpsolvers:{name}"), ArmController(robot)
+    # Without the acceleration limits: each controller's box would follow its own last
+    # solution, and the comparison is of the solvers on the same problems.
+    ours = ArmController(robot, solver=f"qpsolvers:{name}", derivative_limits=False)
+    reference = ArmController(robot, solver="daqp", derivative_limits=False)
     rng = np.random.default_rng(3)
     rotation = robot.tool_pose(robot.q_home).rotation
     q = robot.q_home.copy()

@@ -45,8 +45,14 @@ box further to ``2 v_last - v_prev +- j dt^2``, where that meets the box (else t
 edge: jerk gives way to position and acceleration). A failed solve brakes at ``a`` (``v``
 one acceleration step toward zero) instead of stopping dead.
 
-The solver is created once per controller; OSQP is set up on the first cycle and only
-updated (warm started) afterwards.
+With a :class:`~predforce.control.qp.collision.CollisionConstraint`, its velocity-damper
+rows ``G v <= h`` are added; for an arm with acceleration limits each row's ``h`` is lowered
+to the closing speed from which the pair can still brake before the security margin, rows
+are asked for from as far as the tool needs to brake, and a row the box cannot meet asks
+no more than the box's best.
+
+The solver is created once per controller (DAQP by default, exact; OSQP is set up on the
+first cycle and only updated, warm started, afterwards).
 """
 
 from __future__ import annotations
@@ -56,6 +62,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from predforce.control.qp.collision import CollisionConstraint
 from predforce.control.qp.configuration import Configuration
 from predforce.control.qp.limits import (
     ConfigurationLimit,
@@ -90,7 +97,8 @@ class ArmController:
 
     Args:
         robot: the arm (its ``data`` is used as the kinematics workspace).
-        solver: QP back-end name, one of ``SOLVER_NAMES`` ("osqp", "daqp", "quadprog").
+        solver: QP back-end name: one of ``SOLVER_NAMES`` or ``qpsolvers:<name>``; DAQP
+            (exact) by default.
         position_weight: ``w_p`` of the frame task.
         orientation_weight: ``w_o`` of the frame task.
         posture_weight: ``w_q`` of the posture task.
@@ -109,6 +117,8 @@ class ArmController:
         solver_options: passed to :func:`make_solver` (OSQP tolerances, ...).
         derivative_limits: apply the arm's acceleration and jerk limits (off for inverse
             kinematics, whose iterations are not a motion in time).
+        collision: the collision-avoidance rows ``G v <= h`` (velocity damper against the
+            arm itself and fixed obstacles), or None for a box QP.
 
     Raises:
         ConfigError: for any invalid parameter.
@@ -117,7 +127,7 @@ class ArmController:
     def __init__(
         self,
         robot: Robot,
-        solver: str = "osqp",
+        solver: str = "daqp",
         position_weight: float = 1.0,
         orientation_weight: float = 0.1,
         posture_weight: float = 1e-3,
@@ -130,9 +140,15 @@ class ArmController:
         recovery_weight: float = 0.01,
         solver_options: dict | None = None,
         derivative_limits: bool = True,
+        collision: CollisionConstraint | None = None,
     ) -> None:
         if not isinstance(robot, Robot):
             raise ConfigError("robot", robot, "must be a predforce.robots.arm.Robot")
+        if collision is not None and not (
+            isinstance(collision, CollisionConstraint) and collision.model is robot.model
+        ):
+            raise ConfigError("collision", collision, "must be a CollisionConstraint of this robot")
+        self.collision = collision
         self.robot = robot
         self.configuration = Configuration(robot)
         self.frame_task = FrameTask(position_weight, orientation_weight)
@@ -223,13 +239,11 @@ class ArmController:
         task = J if rotation_target_world is not None else J[:3]
         pseudo_inverse = self._pseudo_inverse(task, self._pseudo_inverse_damping)
         singularity = _nearness_to_singularity(pseudo_inverse)
+        capability = pseudo_inverse
         if self._acceleration_limited:
+            capability = self._pseudo_inverse(task, self._capability_damping)
             self._approach_within_braking(
-                p_target_world,
-                rotation_target_world,
-                self._pseudo_inverse(task, self._capability_damping),
-                dt_s,
-                shaped=singularity == 0.0,
+                p_target_world, rotation_target_world, capability, dt_s, shaped=singularity == 0.0
             )
         else:
             twist[:3] = p_target_world - config.tool_position
@@ -288,7 +302,51 @@ class ArmController:
         np.minimum(bounds, self._bounds_ceiling, out=bounds)
         if self._acceleration_limited:
             self._limit_acceleration(bounds, dt_s)
+        if self.collision is not None:  # the damper rows, from this cycle's kinematics
+            if self._acceleration_limited:
+                G, h = self.collision.rows(config.data, self._braking_reach_m(capability))
+                h = self._brake_before_contact(G, h, bounds, dt_s)
+            else:
+                G, h = self.collision.rows(config.data)
+            return QPProblem(H, c, bounds[0], bounds[1], G, h)
         return QPProblem(H, c, bounds[0], bounds[1])
+
+    def _braking_reach_m(self, capability: np.ndarray) -> float:
+        """How far ahead the arm needs collision rows: the security margin plus the
+        distance in which the tool, at its present speed, can brake (twice over, for the
+        links that move faster than the tool)."""
+        collision = self.collision
+        assert collision is not None
+        velocity = self.configuration.tool_jacobian[:3].dot(self._v_last)
+        speed = math.sqrt(velocity.dot(velocity))
+        if speed == 0.0:
+            return 0.0
+        deceleration = CAPABILITY_MARGIN * tool_acceleration_limit(
+            capability[:, :3], self._a_max, velocity / speed
+        )
+        return collision.security_m + 2.0 * speed * speed / deceleration
+
+    def _brake_before_contact(
+        self, G: np.ndarray, h: np.ndarray, bounds: np.ndarray, dt_s: float
+    ) -> np.ndarray:
+        """The damper rows of an arm with acceleration limits: a pair may close no faster
+        than it can still brake before the security margin, its closing speed falling at
+        most ``CAPABILITY_MARGIN`` of what the joints' limits allow it; a row the box still
+        cannot meet asks no more than the box's best (the arm then brakes at its limits).
+        Without this the damper's linear slope asked a 1 m/s approach to stop faster than
+        the Panda can, and it went 66 mm into a wall."""
+        collision = self.collision
+        assert collision is not None
+        gap = collision.row_distances_m - collision.security_m
+        rows = np.isfinite(gap)
+        if rows.any():
+            deceleration = CAPABILITY_MARGIN * np.abs(G[rows]).dot(self._a_max)
+            h = h.copy()
+            h[rows] = np.minimum(
+                h[rows], braking_speed(np.maximum(gap[rows], 0.0), deceleration, dt_s)
+            )
+        reachable = np.minimum(G * bounds[0], G * bounds[1]).sum(axis=1)
+        return np.maximum(h, reachable)
 
     @staticmethod
     def _pseudo_inverse(task_jacobian: np.ndarray, damping: np.ndarray) -> np.ndarray:
