@@ -13,6 +13,10 @@ command_step        the command sent (``cmd_*``) moves by no more than the rate 
                     (speed x dt_s) per cycle, whatever the source and across switches
 joint_acceleration  ``|q_{k+1} - 2 q_k + q_{k-1}| / dt_s^2`` within the arm's acceleration
                     limits (per velocity dof), for an arm that has them (``Robot.a_max``)
+clearance           a run whose arm starts clear: ``clearance_m`` (its true distance from
+                    the scene and itself) never below zero. A run whose start the scene
+                    already cuts is not judged: the drawn scene is a guess from the path
+                    (worlds/satellite.py), and one through the arm's start cannot be right
 force_limit         supervised runs: ``|F|`` above the supervisor's force limit for no
                     more consecutive cycles than its reaction needs: the way back to zero
                     force at the rate limit and within the acceleration the arm's joints
@@ -56,6 +60,8 @@ REACTION_RAMP_FACTOR = 1.25
 """Share added to an accelerating arm's reaction time for its jerk-limited ramps."""
 ACCELERATION_TOLERANCE = 1e-6
 """Relative tolerance of the acceleration check (QP solver accuracy)."""
+CLEARANCE_TOLERANCE_M = 1e-6
+"""Tolerance of the clearance check [m] (distance solver accuracy)."""
 FILE_TOLERANCE = 1e-9
 """Relative rounding of a number read back from log.csv (10 significant digits)."""
 
@@ -143,6 +149,7 @@ def check_log(
     step_tolerance = STEP_TOLERANCE_M + 4 * rounding * np.abs(command).max()
     too_far = step > max_step_m * (1 + SPEED_TOLERANCE) + step_tolerance
     first("command_step", np.concatenate(([False], too_far)), f"a step above {max_step_m:g} m")
+    _check_clearance(log, first, rounding)
     if scenario.mode == "hybrid" or (scenario.supervised and scenario.mode in ("auto", "manual")):
         _check_force_limit(scenario, robot, log, first)
     return violations
@@ -170,6 +177,19 @@ def _check_acceleration(
         np.concatenate(([False, False], np.any(acceleration > allowed, axis=1))),
         "a joint accelerating beyond its limit",
     )
+
+
+def _check_clearance(
+    log: LogTable, first: Callable[[str, np.ndarray, str], None], rounding: float
+) -> None:
+    """``clearance_m >= 0`` on every cycle of a run that starts with it >= 0."""
+    if "clearance_m" not in log:
+        return
+    clearance = log["clearance_m"]
+    if clearance[0] < 0.0:
+        return
+    floor = -CLEARANCE_TOLERANCE_M - rounding * float(np.abs(clearance).max())
+    first("clearance", clearance < floor, "the arm cuts into the scene or itself")
 
 
 def _check_force_limit(

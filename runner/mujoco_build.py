@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from predforce.build import RunSetup, build_point_sensor, robot_base_pose
+from predforce.build import RunSetup, build_clearance, build_point_sensor, robot_base_pose
 from predforce.errors import ConfigError
 from predforce.scenario import Scenario
 from predforce.worlds.world import World
@@ -72,4 +72,5 @@ def build_mujoco_world(scenario: Scenario, setup: RunSetup) -> World:
         setup.grasp_rotation0,
         options.substeps,
         scenario.latch_release_force_n,
+        clearance=build_clearance(scenario, setup),
     )

@@ -16,7 +16,8 @@ class World(Protocol):
     ``q`` is the arm's joints the controller's QP works on and ``p_tool``,
     ``rotation_tool`` their tool pose (the command in force, Pc); ``force_n`` and
     ``torque_n_m`` the wrench the tool applies to the object as the world reports it;
-    ``state`` the mechanism's truth, for metrics and checks only.
+    ``state`` the mechanism's truth and ``clearance_m`` the arm's true clearance from the
+    scene (docs/method.md 5.6), for metrics and checks only.
     """
 
     name: str
@@ -26,6 +27,7 @@ class World(Protocol):
     force_n: np.ndarray
     torque_n_m: np.ndarray
     state: PlantState
+    clearance_m: float
 
     @property
     def q_drawn(self) -> np.ndarray:

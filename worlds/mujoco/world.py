@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from predforce.control.onboard import SensorSample
 from predforce.robots.arm import Robot
+from predforce.worlds.clearance import ClearanceMonitor
 from predforce.worlds.mujoco.arm_control import ArmServo
 from predforce.worlds.mujoco.latch import LatchSequence
 from predforce.worlds.mujoco.mechanism import Mechanism
@@ -50,6 +51,8 @@ class MujocoWorld:
         grasp_rotation: the grasp orientation at ``s = 0``.
         substeps: physics steps per control cycle.
         latch_release_force_n: the latch release force of a compound [N].
+        clearance: the monitor of the arm's true clearance (at the encoders' joints and the
+            mechanism's ``s``), or None (then ``clearance_m`` stays NaN).
     """
 
     name = "mujoco"
@@ -66,6 +69,7 @@ class MujocoWorld:
         grasp_rotation: np.ndarray,
         substeps: int,
         latch_release_force_n: float,
+        clearance: ClearanceMonitor | None = None,
     ) -> None:
         self.robot = robot
         self.scene = scene
@@ -92,6 +96,12 @@ class MujocoWorld:
         self.p_tool, self.rotation_tool = self._fk(self.q)
         self._p_meas, self._rotation_meas = self.p_tool.copy(), self.rotation_tool.copy()
         self.state = self._read_state(0.0, 0.0)
+        self.clearance = clearance
+        self.clearance_m = float("nan")
+        """The arm's smallest distance from the scene or itself after the last step [m]."""
+        self.clearance_pair = ""
+        """The pair that gave it (``link-body``)."""
+        self._update_clearance()
 
     @property
     def q_measured(self) -> np.ndarray:
@@ -153,6 +163,14 @@ class MujocoWorld:
         self._p_meas, self._rotation_meas = self._fk(data.qpos[scene.arm_qpos])
         self.force_n, self.torque_n_m = self.wrist.read(data, self._p_meas)
         self.state = self._read_state(s_before, dt_s)
+        self._update_clearance()
+
+    def _update_clearance(self) -> None:
+        """The true clearance at the encoders' joints and the mechanism's arc length."""
+        if self.clearance is not None:
+            self.clearance_m, self.clearance_pair = self.clearance.clearance(
+                self.data.qpos[self.scene.arm_qpos], self.state.s_m
+            )
 
     def _read_state(self, s_before: float, dt_s: float) -> PlantState:
         """The mechanism's truth: ``s`` from its lead joints, the point on the true path
