@@ -228,8 +228,8 @@ def test_every_mechanism_scenario_completes_in_mujoco_within_the_force_figures(
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ["panda", "ur5"])
 def test_the_admittance_completes_the_sliding_mast_at_a_slow_command(robot: str) -> None:
-    """The velocity-controlled arm's admittance (README: measured 0.026 / 0.069 on the
-    Panda, 0.034 / 0.041 on the UR5); at the default command speed it does not settle."""
+    """The velocity-controlled arm's admittance (README: measured 0.032 / 0.070 on the
+    Panda, 0.033 / 0.041 on the UR5); at the default command speed it does not settle."""
     scenario = load_scenario("sliding-mast").with_overrides(
         world="mujoco",
         robot=robot,
