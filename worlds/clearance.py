@@ -7,7 +7,9 @@ and the scene, at the TRUE joints ``q`` and the mechanism's TRUE arc length ``s`
   model error is in the mechanism),
 * the truss members of the moving structure at ``s`` (of the true path, as capsules of
   :data:`TRUSS_MEMBER_RADIUS_M`, the radius the viewer draws), except against the
-  grasping capsules (the tool's joint), which hold the handle,
+  grasping capsules (the tool's joint), which hold the handle, and except the handle
+  itself: the members through the grasp point (the edge the arm holds; an arm without a
+  gripper, as the UR5 here, holds it with its wrist next to it),
 * the scenario's fixed bodies,
 * and the arm's own non-adjacent pairs.
 
@@ -30,6 +32,20 @@ from predforce.worlds.satellite import SatelliteGeometry
 
 TRUSS_MEMBER_RADIUS_M: float = 0.005
 """Radius of a truss member [m] (viz/scene.py draws them so)."""
+
+
+HANDLE_TOLERANCE_M: float = 1e-6
+"""A truss member within this of the grasp point at ``s = 0`` is part of the handle [m]."""
+
+
+def _without_handle(truss: SatelliteGeometry) -> np.ndarray:
+    """The truss members (M, 2, 3) at ``s = 0`` less those through the grasp point."""
+    members = truss.members
+    grasp = truss.path.point(0.0)
+    a, b = members[:, 0], members[:, 1]
+    along = np.einsum("ij,ij->i", grasp - a, b - a) / np.einsum("ij,ij->i", b - a, b - a)
+    nearest = a + np.clip(along, 0.0, 1.0)[:, None] * (b - a)
+    return members[np.linalg.norm(nearest - grasp, axis=1) > HANDLE_TOLERANCE_M]
 
 
 def bus_obstacle(geometry: SatelliteGeometry) -> Obstacle:
@@ -57,7 +73,7 @@ class ClearanceMonitor:
         self.robot = robot
         self._data = robot.model.createData()
         fixed = ([] if bus is None else [bus_obstacle(bus)]) + list(fixed_bodies)
-        members = np.zeros((0, 2, 3)) if truss is None else truss.members
+        members = np.zeros((0, 2, 3)) if truss is None else _without_handle(truss)
         self._truss = truss
         self._members0 = [
             capsule_obstacle(f"truss{i}", a, b, TRUSS_MEMBER_RADIUS_M)
