@@ -209,11 +209,11 @@ def test_without_mujoco_the_cli_says_how_to_install_it(
 @pytest.mark.parametrize(
     ("name", "normal_ratio_max"),
     [
-        ("hinge-panel", 0.05),  # measured 0.010 (about 2 s of wall time)
-        ("sliding-mast", 0.05),  # 0.0055
+        ("hinge-panel", 0.05),  # measured 0.010 (2-7 s of wall time)
+        pytest.param("sliding-mast", 0.05, marks=pytest.mark.slow),  # 0.0055
         pytest.param("coilable-mast", 0.05, marks=pytest.mark.slow),  # 0.014, 9 s simulated
         # after the latch the tangent turns: 0.096 in the kinematic world too, 0.140 here
-        ("hinge-then-slide", 0.2),
+        pytest.param("hinge-then-slide", 0.2, marks=pytest.mark.slow),
     ],
 )
 def test_every_mechanism_scenario_completes_in_mujoco_within_the_force_figures(
