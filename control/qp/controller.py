@@ -191,6 +191,7 @@ class ArmController:
         self._jerk_limited = bool(np.isfinite(self._j_max).any())
         self._v_last = np.zeros(n)
         self._v_before_last = np.zeros(n)
+        self._rows_held = False
         self._p_target_last: np.ndarray | None = None
         self._rotation_target_last: np.ndarray | None = None
         v_max = self.velocity_limit.v_max
@@ -243,7 +244,12 @@ class ArmController:
         if self._acceleration_limited:
             capability = self._pseudo_inverse(task, self._capability_damping)
             self._approach_within_braking(
-                p_target_world, rotation_target_world, capability, dt_s, shaped=singularity == 0.0
+                p_target_world,
+                rotation_target_world,
+                capability,
+                dt_s,
+                shaped=singularity == 0.0,
+                held=self._rows_held,
             )
         else:
             twist[:3] = p_target_world - config.tool_position
@@ -365,6 +371,7 @@ class ArmController:
         pseudo_inverse: np.ndarray,
         dt_s: float,
         shaped: bool,
+        held: bool,
     ) -> None:
         """The desired twist of an arm with acceleration limits (into ``self._twist``).
 
@@ -378,7 +385,11 @@ class ArmController:
         ring (measured: the default hinge never completes). Near a singularity (``shaped``
         False) the lag is asked for at once and the QP's bounds alone limit the joints:
         there the shaping, which counts on the task's Jacobian, held the arm in it
-        (measured: a UR5 started in its wrist singularity never left it).
+        (measured: a UR5 started in its wrist singularity never left it). While a collision
+        row held the arm last cycle (``held``) with the tool still near its target, the
+        twist is not scaled: the way round the obstacle is in the redundancy, which the
+        task's ``J^+`` does not see; with the tool far behind (its target is past the
+        obstacle) it is, so that the arm never asks for more than it can brake from.
         """
         config, twist = self.configuration, self._twist
         p_last = p_target if self._p_target_last is None else self._p_target_last
@@ -405,7 +416,7 @@ class ArmController:
             else:
                 twist[3:] += angular_lag / dt_s
             self._rotation_target_last = rotation_target.copy()
-        if not shaped:
+        if not shaped or (held and linear_lag.dot(linear_lag) < ROUND_AN_OBSTACLE_LAG_M**2):
             return
         present = config.tool_jacobian[:rows].dot(self._v_last)
         change = twist[:rows] - present
@@ -482,6 +493,11 @@ class ArmController:
                 result = result._replace(v=self.braking_velocity(dt_s))
             self._v_before_last = self._v_last
             self._v_last = np.array(result.v, dtype=np.float64)
+            if problem.G is not None:
+                # A binding row leaves the redundancy, not the task's J^+, to get around it.
+                self._rows_held = bool(
+                    (problem.G.dot(self._v_last) >= problem.h - ROW_BINDING_M_PER_S).any()
+                )
         return result
 
     def braking_velocity(self, dt_s: float) -> np.ndarray:
@@ -522,6 +538,13 @@ CAPABILITY_DAMPING = 2.5e-3
 """``mu`` of the pseudo-inverse that says what the joints' limits allow the tool [m^2]:
 the square of the singular value (0.05 m) below which a direction of tool motion is left
 to the QP rather than asked of the joints at any cost."""
+ROUND_AN_OBSTACLE_LAG_M = 1e-3
+"""A tool lag below this, while a collision row holds the arm, is left to the redundancy
+(the twist is not scaled); above it the target is past the obstacle [m]."""
+ROW_BINDING_M_PER_S = 1e-4
+"""A collision row within this of its bound holds the arm: the next cycle's twist change is
+not scaled (scaled along the task's J^+, it kept the Panda's elbow against a boom it could
+have gone round: held to the end, where unscaled it completes)."""
 SINGULAR_SIGMA = 0.05
 """A task Jacobian whose pseudo-inverse has an entry above ``1 / SINGULAR_SIGMA`` (20 rad
 per m or per rad) counts as near a singularity."""
