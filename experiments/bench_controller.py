@@ -114,7 +114,36 @@ with tempfile.TemporaryDirectory() as folder:
 after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 print(before, after, result.metrics["cycles"], log_bytes)
 """
-PREDFORCE_SOLVERS = ("osqp", "daqp")
+# The controllers timed, as (label, scenario overrides): the whole-arm QP as a scenario gives
+# it (collision rows, acceleration and jerk limits, the default solver daqp) and the same
+# without the collision rows (the box QP with the acceleration limits).
+VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("whole-arm", {}),
+    ("box", {"collision_avoidance": False}),
+)
+# The ArmController methods that shape the command for the acceleration limits (the
+# pseudo-inverses are timed apart).
+SHAPING_METHODS = (
+    "_approach_within_braking",
+    "_brake_before_limits",
+    "_limit_acceleration",
+    "_braking_reach_m",
+    "_brake_before_contact",
+)
+BREAKDOWN_LABELS = {
+    "estimator": "tangent estimator update",
+    "predict": "tangent estimator predict (lead ahead)",
+    "orientation": "orientation follower (update + predict)",
+    "rest": "guard, filter, rest of rule, rate limits, supervisor, collision observe",
+    "kinematics": "kinematics (joint Jacobians, tool placement, tool Jacobian)",
+    "distances": "collision distances (capsule placements + coal distances)",
+    "rows": "collision rows (nearest pairs, witness points, G and h)",
+    "pseudo_inverse": "pseudo-inverses (null space, capability)",
+    "shaping": "acceleration and lag shaping (twist, braking bounds, narrowing, row braking)",
+    "build": "rest of the QP build (H, c, bounds, checks)",
+    "solve": "QP solve (daqp + clip)",
+    "integrate": "pin.integrate",
+}
 # predforce's OSQP tolerances (see predforce.control.qp.solvers.OsqpSolver).
 TIGHT_OSQP_OPTIONS = {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 4000, "polishing": False}
 PACKAGES = (
@@ -223,15 +252,17 @@ class LoopRun:
 
 
 def run_closed_loop(
-    scenario: Scenario, solver: str, cycles: int, record: bool = False, breakdown: bool = False
+    scenario: Scenario, label: str, cycles: int, record: bool = False, breakdown: bool = False
 ) -> LoopRun:
     """Drive the public on-board loop in the kinematic world for ``cycles`` cycles and time it.
 
     Timed per cycle: :meth:`OnboardLoop.step` (measurement guard, point filter, the
     predictive-force generator, rate limit, supervisor, QP), as a user's loop calls it, plus
-    the ``pin.integrate`` that applies its joint velocities. The world (sensor, grasp
-    spring, truss) runs outside the timer. With ``breakdown`` the estimator, orientation
-    follower, kinematics and QP solve are also timed separately through wrappers.
+    the ``pin.integrate`` that applies its joint velocities, with the controller
+    ``build_onboard`` makes of ``scenario`` (its solver, its collision rows). The world
+    (sensor, grasp spring, truss) runs outside the timer. With ``breakdown`` the estimator,
+    orientation follower, kinematics, collision distances and rows, pseudo-inverses,
+    acceleration and lag shaping and the QP solve are also timed separately (wrappers).
     """
     if scenario.delay_s != 0.0:
         raise PredforceError("the benchmark times the controller without link delay")
@@ -240,7 +271,7 @@ def run_closed_loop(
     robot = setup.robot
     dt_s = scenario.dt_s
     world = build_world(scenario, setup)
-    onboard = build_onboard(scenario.with_overrides(solver=solver), setup)
+    onboard = build_onboard(scenario, setup)
     onboard.reset(setup.q_start, world.state.point, world.grasp_rotation_now())
     generator = onboard.generator
     assert generator is not None
@@ -248,30 +279,26 @@ def run_closed_loop(
     watches: dict[str, _Stopwatch] = {}
     if breakdown:
         # Instance-level wrappers (the classes are untouched); each adds ~0.2 us.
-        for name, owner, attribute in (
+        wrapped: list[tuple[str, Any, str]] = [
             ("estimator", generator.estimator, "update"),
             ("predict", generator.estimator, "predict"),
             ("orientation_update", generator.orientation, "update"),
             ("orientation_predict", generator.orientation, "predict"),
             ("kinematics", controller.configuration, "_update_unchecked"),
+            ("pseudo_inverse", controller, "_pseudo_inverse"),
+            *((name, controller, name) for name in SHAPING_METHODS),
             ("solve", controller.solver, "solve_finite"),
             ("arm_step", controller, "step"),
-        ):
+        ]
+        if controller.collision is not None:
+            wrapped += [
+                ("distances", controller.collision.scene, "update"),
+                ("rows", controller.collision, "rows"),
+            ]
+        for name, owner, attribute in wrapped:
             watches[name] = _Stopwatch(getattr(owner, attribute))
             setattr(owner, attribute, watches[name])
-    parts: dict[str, list[int]] = {
-        name: []
-        for name in (
-            "estimator",
-            "predict",
-            "orientation",
-            "guard, filter, rule, rate limits, supervisor",
-            "kinematics",
-            "build",
-            "solve",
-            "integrate",
-        )
-    }
+    parts: dict[str, list[int]] = {name: [] for name in BREAKDOWN_LABELS} if breakdown else {}
     cycle_ns = np.empty(cycles, dtype=np.int64)
     targets: list[tuple[np.ndarray, np.ndarray]] = []
     tool_positions = np.empty((cycles, 3)) if record else None
@@ -279,7 +306,7 @@ def run_closed_loop(
     qp_failures = 0
     clock = time.perf_counter_ns
     model = robot.model
-    for k in tqdm(range(cycles), desc=f"{robot.name} {solver}", leave=False, mininterval=0.5):
+    for k in tqdm(range(cycles), desc=f"{robot.name} {label}", leave=False, mininterval=0.5):
         t_s = k * dt_s
         sample = world.measure(t_s)
         q = world.q
@@ -292,22 +319,31 @@ def run_closed_loop(
         if not out.qp_ok:
             qp_failures += 1
         if breakdown:
-            estimator_ns = watches["estimator"].take()
-            predict_ns = watches["predict"].take()
-            orientation_ns = (
-                watches["orientation_update"].take() + watches["orientation_predict"].take()
-            )
-            kinematics_ns = watches["kinematics"].take()
-            solve_ns = watches["solve"].take()
-            arm_ns = watches["arm_step"].take()
-            parts["estimator"].append(estimator_ns)
-            parts["predict"].append(predict_ns)
+            took = {name: watch.take() for name, watch in watches.items()}
+            orientation_ns = took["orientation_update"] + took["orientation_predict"]
+            shaping_ns = sum(took[name] for name in SHAPING_METHODS)
+            distances_ns = took.get("distances", 0)
+            rows_ns = took.get("rows", 0) - distances_ns
+            arm_ns = took["arm_step"]
+            parts["estimator"].append(took["estimator"])
+            parts["predict"].append(took["predict"])
             parts["orientation"].append(orientation_ns)
-            parts["kinematics"].append(kinematics_ns)
-            parts["build"].append(arm_ns - kinematics_ns - solve_ns)
-            parts["solve"].append(solve_ns)
-            rest = t1 - t0 - estimator_ns - predict_ns - orientation_ns - arm_ns
-            parts["guard, filter, rule, rate limits, supervisor"].append(rest)
+            parts["kinematics"].append(took["kinematics"])
+            parts["distances"].append(distances_ns)
+            parts["rows"].append(rows_ns)
+            parts["pseudo_inverse"].append(took["pseudo_inverse"])
+            parts["shaping"].append(shaping_ns)
+            parts["build"].append(
+                arm_ns
+                - took["kinematics"]
+                - took.get("rows", 0)
+                - took["pseudo_inverse"]
+                - shaping_ns
+                - took["solve"]
+            )
+            parts["solve"].append(took["solve"])
+            rest = t1 - t0 - took["estimator"] - took["predict"] - orientation_ns - arm_ns
+            parts["rest"].append(rest)
             parts["integrate"].append(t2 - t1)
         world.step(out.v, dt_s)  # integrates again, outside the timer (the world's arm)
         if record:
@@ -363,6 +399,67 @@ def peak_memory(robot: str, duration_s: float) -> dict[str, float]:
         "cycles": int(cycles),
         "log_mb": int(log_bytes) / 2**20,
     }
+
+
+# ----------------------------------------------------------------------------- minimal
+
+
+def run_minimal(scenario: Scenario, loop: LoopRun) -> tuple[np.ndarray, float]:
+    """A hand-written minimal cycle on predforce's target sequence: (cycle times, tool gap).
+
+    Per cycle, timed: the tool placement and Jacobian (``pin.computeJointJacobians``,
+    ``updateFramePlacement``, ``getFrameJacobian``: the cheapest sequence), the twist
+    reaching the target in one cycle, the box QP ``H = J^T W J + lambda I``, ``c = -J^T W
+    xi`` under the position (gain ``g``) and velocity box, ``daqp.solve`` and
+    ``pin.integrate``: what any differential-IK cycle must do, no more. The largest tool
+    gap [m] to predforce's trajectory shows it does the same task.
+    """
+    import daqp
+
+    robot = load_robot(scenario.robot, base_pose=robot_base_pose(scenario))
+    model, data = robot.model, robot.data
+    if robot.nq != robot.nv:
+        raise PredforceError("the minimal cycle is written for arms with nq == nv")
+    controller = ArmController(robot)  # only to read predforce's weights and gains
+    frame = robot.tool_frame_id
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    dt_s = scenario.dt_s
+    inv_dt = 1.0 / dt_s
+    weights = controller.frame_task.weights()[:, None]
+    damping = np.eye(robot.nv) * controller.damping_task.weight
+    gain = controller.configuration_limit.gain * inv_dt
+    q_min, q_max, v_max = robot.q_min, robot.q_max, robot.v_max
+    no_rows = np.zeros((0, robot.nv))
+    sense = np.zeros(robot.nv, dtype=np.int32)
+    twist = np.empty(6)
+    q = loop.q_start.copy()
+    cycles = len(loop.targets)
+    cycle_ns = np.empty(cycles, dtype=np.int64)
+    max_gap_m = 0.0
+    clock = time.perf_counter_ns
+    log3, integrate = pin.log3, pin.integrate
+    for k in tqdm(range(cycles), desc=f"{robot.name} minimal", leave=False, mininterval=0.5):
+        p_target, rotation_target = loop.targets[k]
+        t0 = clock()
+        pin.computeJointJacobians(model, data, q)
+        placement = pin.updateFramePlacement(model, data, frame)
+        J = pin.getFrameJacobian(model, data, frame, lwa)
+        twist[:3] = p_target - placement.translation
+        twist[3:] = log3(rotation_target.dot(placement.rotation.T))
+        WJ = J * weights
+        H = J.T.dot(WJ)
+        H += damping
+        c = twist.dot(WJ)
+        c *= -inv_dt
+        upper = np.minimum((q_max - q) * gain, v_max)
+        lower = np.maximum((q_min - q) * gain, -v_max)
+        v = daqp.solve(H, c, no_rows, upper, lower, sense)[0]
+        q = integrate(model, q, v * dt_s)
+        cycle_ns[k] = clock() - t0
+        pin.framesForwardKinematics(model, data, q)  # outside the timer: the gap check
+        gap = np.linalg.norm(data.oMf[frame].translation - loop.tool_positions[k])
+        max_gap_m = max(max_gap_m, float(gap))
+    return cycle_ns, max_gap_m
 
 
 # ----------------------------------------------------------------------------- pink
@@ -446,6 +543,8 @@ class RobotMeasurements:
     """Best-of-repeats measurements of one robot (the repeat with the lowest median wins)."""
 
     loops: dict[str, LoopRun]
+    minimal_ns: np.ndarray
+    minimal_gap_m: float
     sim_cycles_per_s: float
     sim_cycles: int
     pink_runs: list[PinkRun]
@@ -471,9 +570,12 @@ def measure_robot(
 
     The loop is deterministic (seeded, noise-free scenario), so every repeat computes the same
     cycles; background load only ever adds time, so the lowest median is the least disturbed.
+    The minimal cycle and pink replay the whole-arm run's targets.
     """
     loops: dict[str, LoopRun] = {}
     recorded: LoopRun | None = None
+    minimal_ns: np.ndarray | None = None
+    minimal_gap_m = float("nan")
     best_rate, sim_cycles = 0.0, 0
     pink_best: dict[str, PinkRun] = {}
     failed_pink: dict[str, str] = {}
@@ -482,16 +584,20 @@ def measure_robot(
     if "osqp" in pink_solvers:
         pink_jobs.append(("osqp", "osqp-tight", TIGHT_OSQP_OPTIONS))
     for _ in tqdm(range(repeats), desc=f"{scenario.robot} repeats", leave=False):
-        for solver in PREDFORCE_SOLVERS:
-            record = solver == "osqp" and recorded is None
-            loop = run_closed_loop(scenario, solver, cycles, record=record)
+        for label, overrides in VARIANTS:
+            record = label == "whole-arm" and recorded is None
+            loop = run_closed_loop(scenario.with_overrides(**overrides), label, cycles, record)
             if record:
                 recorded = loop
-            loops[solver] = _faster(loops.get(solver), loop)
+            loops[label] = _faster(loops.get(label), loop)
+        assert recorded is not None
+        run_ns, minimal_gap_m = run_minimal(scenario, recorded)
+        if minimal_ns is None or _median_us(run_ns) < _median_us(minimal_ns):
+            minimal_ns = run_ns
         rate, sim_cycles = sim_throughput(scenario, cycles)
         best_rate = max(best_rate, rate)
         if breakdown:
-            run_parts = run_closed_loop(scenario, "osqp", cycles, breakdown=True).parts_ns
+            run_parts = run_closed_loop(scenario, "breakdown", cycles, breakdown=True).parts_ns
             total = sum(float(np.mean(v)) for v in run_parts.values())
             if not parts or total < sum(float(np.mean(v)) for v in parts.values()):
                 parts = run_parts
@@ -504,14 +610,17 @@ def measure_robot(
                 failed_pink[label] = f"{type(error).__name__}: {error}"
                 continue
             pink_best[label] = _faster(pink_best.get(label), run)
+    assert minimal_ns is not None
     notes = [f"pink {label}: failed ({reason})" for label, reason in failed_pink.items()]
     notes += [
-        f"predforce {solver}: {loop.qp_failures} failed QP solves"
-        for solver, loop in loops.items()
+        f"predforce {label}: {loop.qp_failures} failed QP solves"
+        for label, loop in loops.items()
         if loop.qp_failures
     ]
     return RobotMeasurements(
         loops=loops,
+        minimal_ns=minimal_ns,
+        minimal_gap_m=minimal_gap_m,
         sim_cycles_per_s=best_rate,
         sim_cycles=sim_cycles,
         pink_runs=[pink_best[label] for _, label, _ in pink_jobs if label in pink_best],
@@ -525,21 +634,9 @@ def measure_robot(
 
 def breakdown_table(robot: str, parts_ns: dict[str, np.ndarray]) -> list[str]:
     """Markdown table of the per-part medians and means of one breakdown run."""
-    labels = {
-        "estimator": "tangent estimator update",
-        "predict": "tangent estimator predict (lead ahead)",
-        "orientation": "orientation follower (update + predict)",
-        "guard, filter, rule, rate limits, supervisor": (
-            "guard, filter, rest of rule, rate limits, supervisor"
-        ),
-        "kinematics": "kinematics (joint Jacobians, tool placement, tool Jacobian)",
-        "build": "QP build (twist, H, c, bounds, checks)",
-        "solve": "QP solve (OSQP update + solve + clip)",
-        "integrate": "pin.integrate",
-    }
     total_mean = sum(float(np.mean(v)) for v in parts_ns.values())
     lines = [
-        f"### Where the time goes: {robot}, OSQP (separate run with per-part timers)",
+        f"### Where the time goes: {robot}, whole-arm cycle (separate run, per-part timers)",
         "",
         "| part | median us | mean us | share of mean |",
         "|---|---|---|---|",
@@ -547,7 +644,7 @@ def breakdown_table(robot: str, parts_ns: dict[str, np.ndarray]) -> list[str]:
     for name, values in parts_ns.items():
         mean_us = float(np.mean(values)) * 1e-3
         lines.append(
-            f"| {labels[name]} | {_median_us(values):.1f} | {mean_us:.1f} | "
+            f"| {BREAKDOWN_LABELS[name]} | {_median_us(values):.1f} | {mean_us:.1f} | "
             f"{100.0 * float(np.mean(values)) / total_mean:.0f} % |"
         )
     lines.append(f"| **sum** | | {total_mean * 1e-3:.1f} | 100 % |")
@@ -641,25 +738,31 @@ def main(argv: Sequence[str] | None = None) -> int:
         if measured.parts_ns:
             breakdown_lines = breakdown_table(name, measured.parts_ns)
         notes.extend(f"- {name} {note}" for note in measured.notes)
-        ours = loops["osqp"].cycle_ns
+        ours = loops["whole-arm"].cycle_ns
         ours_med = _median_us(ours)
+        box = loops["box"].cycle_ns
+        minimal_med = _median_us(measured.minimal_ns)
         pink_osqp = next((r for r in pink_runs if r.label == "osqp"), None)
         plain = [r for r in pink_runs if r.label == r.solver]
         fastest = min(plain, key=lambda r: _median_us(r.cycle_ns)) if plain else None
         pink_osqp_med = _median_us(pink_osqp.cycle_ns) if pink_osqp else None
         fastest_med = _median_us(fastest.cycle_ns) if fastest else None
-        daqp = loops["daqp"].cycle_ns
+        over_pink = ours_med / fastest_med if fastest_med else None
+        over_minimal = ours_med / minimal_med
         rows.append(
             f"| {name} | {ours_med:.1f} / {_p99_us(ours):.1f} | "
-            f"{_median_us(daqp):.1f} / {_p99_us(daqp):.1f} | {_fmt(pink_osqp_med)} | "
+            f"{_median_us(box):.1f} / {_p99_us(box):.1f} | "
+            f"{minimal_med:.1f} / {_p99_us(measured.minimal_ns):.1f} | {_fmt(pink_osqp_med)} | "
             + (f"{fastest_med:.1f} ({fastest.solver}) | " if fastest else "n/a | ")
-            + f"{_fmt(pink_osqp_med / ours_med if pink_osqp_med else None, 2)} | "
-            + f"{_fmt(fastest_med / ours_med if fastest_med else None, 2)} | "
-            + f"{rate_per_s:.0f} |"
+            + f"{_fmt(over_pink, 2)} | {over_minimal:.2f} | {rate_per_s:.0f} |"
+        )
+        pink_rows.append(
+            f"| {name} | predforce minimal (daqp) | {minimal_med:.1f} | "
+            f"{_p99_us(measured.minimal_ns):.1f} | {measured.minimal_gap_m * 1e6:.3g} | 0 |"
         )
         for run in pink_runs:
             pink_rows.append(
-                f"| {name} | {run.label} | {_median_us(run.cycle_ns):.1f} | "
+                f"| {name} | pink {run.label} | {_median_us(run.cycle_ns):.1f} | "
                 f"{_p99_us(run.cycle_ns):.1f} | {run.max_tool_gap_m * 1e6:.3g} | {run.failures} |"
             )
         if sim_cycles < args.cycles:
@@ -670,36 +773,50 @@ def main(argv: Sequence[str] | None = None) -> int:
             "pink_osqp_us_median": _round(pink_osqp_med),
             "pink_fastest_us_median": _round(fastest_med),
             "sim_cycles_per_s": _round(rate_per_s, 0),
+            "box_cycle_us_median": _round(_median_us(box)),
+            "box_cycle_us_p99": _round(_p99_us(box)),
+            "minimal_cycle_us_median": _round(minimal_med),
+            "cycle_over_pink_fastest": _round(over_pink, 3),
+            "cycle_over_minimal": _round(over_minimal, 3),
         }
+        if measured.parts_ns:
+            summary[name]["breakdown_us_mean"] = {  # type: ignore[assignment]
+                part: _round(float(np.mean(values)) * 1e-3)
+                for part, values in measured.parts_ns.items()
+            }
 
     print("## Per-cycle controller time (median / p99, microseconds)")
     print()
     print(
-        "| robot | predforce osqp median/p99 us | predforce daqp median/p99 us | "
-        "pink+osqp median us | pink+fastest (name) median us | pink_osqp/predforce_osqp | "
-        "pink_fastest/predforce_osqp | sim cycles/s |"
+        "| robot | whole-arm median/p99 us | box (no collision rows) median/p99 us | "
+        "minimal median/p99 us | pink+osqp median us | pink+fastest (name) median us | "
+        "whole-arm/pink_fastest | whole-arm/minimal | sim cycles/s |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     print("\n".join(rows))
     print()
     print(
-        "predforce: the public OnboardLoop.step (measurement guard, point filter, tangent "
-        "estimator, rule, rate limits, supervisor, kinematics, QP build and solve) + integrate. "
-        "pink: solve_ik + integrate_inplace (integrate + FK). pink+osqp uses qpsolvers' "
-        "defaults; sim cycles/s is full simulate() (plant, link, ground station, logging)."
+        "whole-arm: the public OnboardLoop.step (measurement guard, point filter, tangent "
+        "estimator, rule, rate limits, supervisor, kinematics, collision distances and rows, "
+        "acceleration and jerk limits, QP build and daqp solve) + integrate, as a scenario "
+        "builds it; box: the same with `collision_avoidance: false`. minimal: hand-written "
+        "kinematics + box QP + daqp + integrate on the same targets. pink: solve_ik + "
+        "integrate_inplace (integrate + FK); pink+osqp uses qpsolvers' defaults. Targets: "
+        "whole-arm/pink_fastest < 1, whole-arm/minimal <= 2. sim cycles/s is full simulate() "
+        "(plant, link, ground station, clearance, logging)."
     )
     print()
     if pink_rows:
-        print("## pink, every solver (same replayed targets)")
+        print("## Replays of the whole-arm run's targets: minimal cycle and pink, every solver")
         print()
-        print("| robot | solver | median us | p99 us | max tool gap to predforce um | failures |")
+        print("| robot | cycle | median us | p99 us | max tool gap to whole-arm um | failures |")
         print("|---|---|---|---|---|---|")
         print("\n".join(pink_rows))
         print()
         print(
             "osqp-tight: OSQP with predforce's tolerances (eps_abs = eps_rel = 1e-10). The tool "
-            "gap is the largest distance between pink's and predforce's tool positions over the "
-            "replay (both start from the same configuration and get the same targets)."
+            "gap is the largest distance between the replay's and the whole-arm run's tool "
+            "positions (both start from the same configuration and get the same targets)."
         )
         print()
     if breakdown_lines:
