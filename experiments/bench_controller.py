@@ -286,6 +286,7 @@ def run_closed_loop(
             ("orientation_predict", generator.orientation, "predict"),
             ("kinematics", controller.configuration, "_update_unchecked"),
             ("pseudo_inverse", controller, "_pseudo_inverse"),
+            ("pseudo_inverses", controller, "_pseudo_inverses"),
             *((name, controller, name) for name in SHAPING_METHODS),
             ("solve", controller.solver, "solve_finite"),
             ("arm_step", controller, "step"),
@@ -331,13 +332,14 @@ def run_closed_loop(
             parts["kinematics"].append(took["kinematics"])
             parts["distances"].append(distances_ns)
             parts["rows"].append(rows_ns)
-            parts["pseudo_inverse"].append(took["pseudo_inverse"])
+            pseudo_inverse_ns = took["pseudo_inverse"] + took["pseudo_inverses"]
+            parts["pseudo_inverse"].append(pseudo_inverse_ns)
             parts["shaping"].append(shaping_ns)
             parts["build"].append(
                 arm_ns
                 - took["kinematics"]
                 - took.get("rows", 0)
-                - took["pseudo_inverse"]
+                - pseudo_inverse_ns
                 - shaping_ns
                 - took["solve"]
             )

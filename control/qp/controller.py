@@ -172,6 +172,7 @@ class ArmController:
         self._identity = np.eye(n)
         self._pseudo_inverse_damping = np.eye(6) * _PSEUDO_INVERSE_DAMPING
         self._capability_damping = np.eye(6) * CAPABILITY_DAMPING
+        self._gram_pairs = {rows: np.empty((2, rows, rows)) for rows in (3, 6)}
         self._task_weights = self.frame_task.weights()[:, None]
         self._task_weights_position_only = self.frame_task.weights(with_orientation=False)[:, None]
         # Position limits per velocity dof: +-inf for a joint without (continuous joints).
@@ -237,11 +238,12 @@ class ArmController:
         twist = self._twist
         J = config.tool_jacobian
         task = J if rotation_target_world is not None else J[:3]
-        pseudo_inverse = self._pseudo_inverse(task, self._pseudo_inverse_damping)
-        singularity = _nearness_to_singularity(pseudo_inverse)
-        capability = pseudo_inverse
         if self._acceleration_limited:
-            capability = self._pseudo_inverse(task, self._capability_damping)
+            pseudo_inverse, capability = self._pseudo_inverses(task)
+        else:
+            pseudo_inverse = capability = self._pseudo_inverse(task, self._pseudo_inverse_damping)
+        singularity = _nearness_to_singularity(pseudo_inverse)
+        if self._acceleration_limited:
             self._approach_within_braking(
                 p_target_world, rotation_target_world, capability, dt_s, shaped=singularity == 0.0
             )
@@ -357,6 +359,18 @@ class ArmController:
         gram = task_jacobian.dot(task_jacobian.T)
         gram += damping[:rows, :rows]
         return np.linalg.solve(gram, task_jacobian).T
+
+    def _pseudo_inverses(self, task_jacobian: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_pseudo_inverse` with the null-space damping and with the capability
+        damping, from one Gram matrix and one (stacked) solve: the same LAPACK call on
+        each, so the same numbers, at half the cost."""
+        rows = task_jacobian.shape[0]
+        gram = task_jacobian.dot(task_jacobian.T)
+        grams = self._gram_pairs[rows]
+        np.add(gram, self._pseudo_inverse_damping[:rows, :rows], out=grams[0])
+        np.add(gram, self._capability_damping[:rows, :rows], out=grams[1])
+        both = np.linalg.solve(grams, np.broadcast_to(task_jacobian, (2, rows, self._n)))
+        return both[0].T, both[1].T
 
     def _approach_within_braking(
         self,
