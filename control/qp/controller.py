@@ -189,6 +189,7 @@ class ArmController:
         self._j_max = _per_dof(robot.j_max, n, derivative_limits)
         self._braked = np.isfinite(self._a_max)
         self._acceleration_limited = bool(self._braked.any())
+        self._all_braked = bool(self._braked.all())
         self._jerk_limited = bool(np.isfinite(self._j_max).any())
         self._v_last = np.zeros(n)
         self._v_before_last = np.zeros(n)
@@ -440,22 +441,26 @@ class ArmController:
         size = math.sqrt(lag.dot(lag))
         if size < _SMALL_LAG:
             return lag / dt_s
-        direction = lag / size
-        acceleration = CAPABILITY_MARGIN * tool_acceleration_limit(
-            pseudo_inverse, self._a_max, direction
-        )
-        speed = min(size / dt_s, math.sqrt(2.0 * acceleration * size))
-        if self._jerk_limited:  # braking from v at jerk j covers v^1.5 / sqrt(j)
-            jerk = CAPABILITY_MARGIN * tool_acceleration_limit(
-                pseudo_inverse, self._j_max, direction
-            )
-            speed = min(speed, (size * math.sqrt(jerk)) ** (2.0 / 3.0))
+        # tool_acceleration_limit for a_max and j_max, the joint rates along the lag once.
+        joint_rates = np.abs(pseudo_inverse.dot(lag / size))
+        with np.errstate(divide="ignore"):
+            acceleration = CAPABILITY_MARGIN * float(np.min(self._a_max / joint_rates))
+            speed = min(size / dt_s, math.sqrt(2.0 * acceleration * size))
+            if self._jerk_limited:  # braking from v at jerk j covers v^1.5 / sqrt(j)
+                jerk = CAPABILITY_MARGIN * float(np.min(self._j_max / joint_rates))
+                speed = min(speed, (size * math.sqrt(jerk)) ** (2.0 / 3.0))
         return lag * (speed / size)
 
     def _brake_before_limits(self, bounds: np.ndarray, distance: np.ndarray, dt_s: float) -> None:
         """Where a joint has an acceleration limit, its position bounds (2, nv) become the
         speeds from which it can still brake before the limit (in place). ``distance`` holds
         the rows ``q_min - q`` and ``q_max - q``; a joint outside keeps its sign there."""
+        if self._all_braked:  # both rows in one call: toward = -(q_min - q), q_max - q
+            toward = distance * _TOWARD_LIMIT
+            speed = braking_speed(np.maximum(toward, 0.0), self._a_max, dt_s)
+            speed *= _TOWARD_LIMIT
+            np.copyto(bounds, np.where(toward < 0.0, distance, speed))
+            return
         braked = self._braked
         a_max = self._a_max[braked]
         lower, upper = distance[0, braked], distance[1, braked]
@@ -528,6 +533,8 @@ class ArmController:
         return pin.integrate(self.robot.model, np.asarray(q, np.float64), np.asarray(v) * dt_s)
 
 
+_TOWARD_LIMIT = np.array([[-1.0], [1.0]])
+"""Sign of the motion toward the lower and the upper limit (rows of the (2, nv) bounds)."""
 _PSEUDO_INVERSE_DAMPING = 1e-6
 """``mu`` of the damped pseudo-inverse that defines the posture's null space [m^2]."""
 _SMALL_LAG = 1e-9
