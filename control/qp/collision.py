@@ -103,6 +103,9 @@ class CollisionConstraint:
         for joint in range(1, robot.model.njoints):
             for moving in robot.model.supports[joint][1:]:
                 self._support[joint, int(robot.model.idx_vs[moving])] = 1.0
+        # Per pair, the support of its first and of its second body's joint (P, nv).
+        self._support_first = self._support[self.scene.pair_joints[:, 0]]
+        self._support_second = self._support[self.scene.pair_joints[:, 1]]
         self._points, self._normals = np.zeros((2 * max_rows, 6)), np.zeros((2 * max_rows, 6))
         self.G = np.zeros((max_rows, robot.nv))
         self.h = np.ones(max_rows)
@@ -119,7 +122,7 @@ class CollisionConstraint:
         self._free_cycles = 0
         self._inside = np.zeros(self.scene.count, dtype=bool)
         self._untrusted = np.zeros(self.scene.count, dtype=bool)
-        self._first, self._report_inside = True, False
+        self._first, self._report_inside, self._any_inside = True, False, False
 
     def rows(self, data: pin.Data, reach_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """(G (M, nv), h (M,)) at the joint placements and Jacobians of ``data``.
@@ -142,10 +145,14 @@ class CollisionConstraint:
             return G, h
         if self._first:  # pairs inside at the start: no rows, reported by observe()
             self._start_inside(distances)
-        elif self._inside.any():  # a self pair inside at the start has rows once clear
+        elif self._any_inside:  # a self pair inside at the start has rows once clear
             self._inside &= distances <= self.security_m
             self._inside |= self._untrusted
-        near = np.flatnonzero((distances < max(self.influence_m, reach_m)) & ~self._inside)
+            self._any_inside = bool(self._inside.any())
+        within = distances < max(self.influence_m, reach_m)
+        if self._any_inside:
+            within &= ~self._inside
+        near = np.flatnonzero(within)
         self.nearest_m = float(distances.min())
         if near.size > self.max_rows:
             near = near[np.argpartition(distances[near], self.max_rows - 1)[: self.max_rows]]
@@ -163,14 +170,14 @@ class CollisionConstraint:
         # n^T J(p) of a point p on joint j's body, from the WORLD-frame Jacobians (twists at
         # the world origin, data.J): n^T J_lin + (p x n)^T J_ang over the dofs that move j.
         J = data.J
-        joints = self.scene.pair_joints[near]
         both = normals[:, :3] @ J[:3] + moments @ J[3:]
-        both *= self._support[np.concatenate((joints[:, 0], joints[:, 1]))]
+        both[:k] *= self._support_first[near]
+        both[k:] *= self._support_second[near]
         np.subtract(both[:k], both[k:], out=G[:k])
-        np.maximum(self._slope * (distances[near] - self.security_m), 0.0, out=h[:k])
+        near_m = distances[near]
+        np.maximum(self._slope * (near_m - self.security_m), 0.0, out=h[:k])
         self.rows_pairs[:k] = near
-        self.row_distances_m[:] = np.inf
-        self.row_distances_m[:k] = distances[near]
+        self.row_distances_m[:k] = near_m
         return G, h
 
     def _start_inside(self, distances: np.ndarray) -> None:
@@ -183,7 +190,7 @@ class CollisionConstraint:
         untrusted = np.unique(obstacle_pairs[self._inside & (obstacle_pairs >= 0)])
         self._untrusted = np.isin(obstacle_pairs, untrusted) & (obstacle_pairs >= 0)
         self._inside |= self._untrusted
-        self._report_inside = bool(self._inside.any())
+        self._report_inside = self._any_inside = bool(self._inside.any())
 
     def binding(self, v: np.ndarray) -> int:
         """The pair whose row holds ``v`` at its limit (the nearest such), or -1."""
