@@ -113,6 +113,8 @@ class CollisionConstraint:
         """The pair of each row at the last :meth:`rows` (-1: a padded row)."""
         self.row_distances_m = np.full(max_rows, np.inf)
         """The distance of each row's pair at the last :meth:`rows` [m] (inf: padded)."""
+        self.row_count = 0
+        """Rows in use at the last :meth:`rows` (the first ones; the rest are padded)."""
         self.nearest_m = float("inf")
         """The smallest pair distance at the last :meth:`rows` [m]."""
         self.holding = False
@@ -141,6 +143,7 @@ class CollisionConstraint:
         h[:] = 1.0
         self.rows_pairs[:] = -1
         self.row_distances_m[:] = np.inf
+        self.row_count = 0
         if not self.scene.count:
             return G, h
         if self._first:  # pairs inside at the start: no rows, reported by observe()
@@ -178,6 +181,7 @@ class CollisionConstraint:
         np.maximum(self._slope * (near_m - self.security_m), 0.0, out=h[:k])
         self.rows_pairs[:k] = near
         self.row_distances_m[:k] = near_m
+        self.row_count = k
         return G, h
 
     def _start_inside(self, distances: np.ndarray) -> None:

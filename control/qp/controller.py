@@ -340,16 +340,17 @@ class ArmController:
         the Panda can, and it went 66 mm into a wall."""
         collision = self.collision
         assert collision is not None
-        gap = collision.row_distances_m - collision.security_m
-        rows = np.isfinite(gap)
-        if rows.any():
-            deceleration = CAPABILITY_MARGIN * np.abs(G[rows]).dot(self._a_max)
-            h = h.copy()
-            h[rows] = np.minimum(
-                h[rows], braking_speed(np.maximum(gap[rows], 0.0), deceleration, dt_s)
-            )
-        reachable = np.minimum(G * bounds[0], G * bounds[1]).sum(axis=1)
-        return np.maximum(h, reachable)
+        h = h.copy()
+        k = collision.row_count  # the rows in use come first; padded ones keep h = 1
+        if k:
+            used, used_h = G[:k], h[:k]
+            gap = collision.row_distances_m[:k] - collision.security_m
+            deceleration = CAPABILITY_MARGIN * np.abs(used).dot(self._a_max)
+            braking = braking_speed(np.maximum(gap, 0.0), deceleration, dt_s)
+            np.minimum(used_h, braking, out=used_h)
+            reachable = np.minimum(used * bounds[0], used * bounds[1]).sum(axis=1)
+            np.maximum(used_h, reachable, out=used_h)
+        return h
 
     @staticmethod
     def _pseudo_inverse(task_jacobian: np.ndarray, damping: np.ndarray) -> np.ndarray:
