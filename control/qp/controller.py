@@ -61,6 +61,7 @@ import math
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dgesv as _dgesv
 
 from predforce.control.qp.collision import CollisionConstraint
 from predforce.control.qp.configuration import Configuration
@@ -172,7 +173,6 @@ class ArmController:
         self._identity = np.eye(n)
         self._pseudo_inverse_damping = np.eye(6) * _PSEUDO_INVERSE_DAMPING
         self._capability_damping = np.eye(6) * CAPABILITY_DAMPING
-        self._gram_pairs = {rows: np.empty((2, rows, rows)) for rows in (3, 6)}
         self._task_weights = self.frame_task.weights()[:, None]
         self._task_weights_position_only = self.frame_task.weights(with_orientation=False)[:, None]
         # Position limits per velocity dof: +-inf for a joint without (continuous joints).
@@ -360,19 +360,16 @@ class ArmController:
         rows = task_jacobian.shape[0]
         gram = task_jacobian.dot(task_jacobian.T)
         gram += damping[:rows, :rows]
-        return np.linalg.solve(gram, task_jacobian).T
+        return _solve(gram, task_jacobian).T
 
     def _pseudo_inverses(self, task_jacobian: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`_pseudo_inverse` with the null-space damping and with the capability
-        damping, from one Gram matrix and one (stacked) solve: the same LAPACK call on
-        each, so the same numbers, at half the cost."""
+        damping, from one Gram matrix."""
         rows = task_jacobian.shape[0]
         gram = task_jacobian.dot(task_jacobian.T)
-        grams = self._gram_pairs[rows]
-        np.add(gram, self._pseudo_inverse_damping[:rows, :rows], out=grams[0])
-        np.add(gram, self._capability_damping[:rows, :rows], out=grams[1])
-        both = np.linalg.solve(grams, np.broadcast_to(task_jacobian, (2, rows, self._n)))
-        return both[0].T, both[1].T
+        null_space = _solve(gram + self._pseudo_inverse_damping[:rows, :rows], task_jacobian)
+        capability = _solve(gram + self._capability_damping[:rows, :rows], task_jacobian)
+        return null_space.T, capability.T
 
     def _approach_within_braking(
         self,
@@ -555,6 +552,16 @@ SPEED_UP_MARGIN = 0.9
 CAPABILITY_MARGIN = 0.5
 """Share of the tool acceleration the joint limits allow that closing a lag may use; the
 rest is left to the target's own motion and the posture."""
+
+
+def _solve(matrix: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(matrix, right)`` for a small square ``matrix``: the same LAPACK LU
+    (``dgesv``) called directly, without numpy's ~7 us of wrapping (measured: 8.4 -> 1.3
+    us for 6 x 7); numpy's own call, and its error, where LAPACK reports a singular matrix."""
+    _lu, _pivots, solution, info = _dgesv(matrix, right)
+    if info != 0:
+        return np.linalg.solve(matrix, right)
+    return solution
 
 
 def _nearness_to_singularity(pseudo_inverse: np.ndarray) -> float:
