@@ -198,9 +198,10 @@ class CollisionConstraint:
 
     def binding(self, v: np.ndarray) -> int:
         """The pair whose row holds ``v`` at its limit (the nearest such), or -1."""
-        rows = np.flatnonzero(
-            (self.rows_pairs >= 0) & (self.G @ v >= self.h - BINDING_TOLERANCE_M_PER_S)
-        )
+        k = self.row_count  # the rows in use come first
+        if k == 0:
+            return -1
+        rows = np.flatnonzero(self.G[:k] @ v >= self.h[:k] - BINDING_TOLERANCE_M_PER_S)
         if rows.size == 0:
             return -1
         distances = self.scene.distances_m[self.rows_pairs[rows]]

@@ -171,6 +171,7 @@ class ArmController:
         self._n = n
         self._regularisation_eye = np.eye(n) * self.damping_task.weight
         self._identity = np.eye(n)
+        self._posture_residue = self._identity * (self.posture_task.weight * SINGULAR_POSTURE_SHARE)
         self._pseudo_inverse_damping = np.eye(6) * _PSEUDO_INVERSE_DAMPING
         self._capability_damping = np.eye(6) * CAPABILITY_DAMPING
         self._task_weights = self.frame_task.weights()[:, None]
@@ -193,6 +194,8 @@ class ArmController:
         self._jerk_limited = bool(np.isfinite(self._j_max).any())
         self._v_last = np.zeros(n)
         self._v_before_last = np.zeros(n)
+        self._steps_dt_s = math.nan
+        self._step_arrays = (self._a_max, self._j_max, self._a_max)
         self._p_target_last: np.ndarray | None = None
         self._rotation_target_last: np.ndarray | None = None
         v_max = self.velocity_limit.v_max
@@ -277,8 +280,11 @@ class ArmController:
         posture = self._identity - pseudo_inverse.dot(task)
         posture *= self.posture_task.weight
         # w_s: the share SINGULAR_POSTURE_SHARE of w_q, the whole of it near a singularity.
-        residue = SINGULAR_POSTURE_SHARE + singularity * (1.0 - SINGULAR_POSTURE_SHARE)
-        posture += self._identity * (self.posture_task.weight * residue)
+        if singularity == 0.0:
+            posture += self._posture_residue
+        else:
+            residue = SINGULAR_POSTURE_SHARE + singularity * (1.0 - SINGULAR_POSTURE_SHARE)
+            posture += self._identity * (self.posture_task.weight * residue)
         H += posture
         if self._vector_space:
             c = posture.dot(q - self.q_home) * self.posture_task.gain
@@ -424,7 +430,7 @@ class ArmController:
         change = twist[:rows] - present
         joint_change = np.abs(pseudo_inverse.dot(change))
         with np.errstate(divide="ignore"):
-            scale = float(np.min(self._a_max * (dt_s * SPEED_UP_MARGIN) / joint_change))
+            scale = float(np.min(self._steps(dt_s)[2] / joint_change))
         if scale < 1.0:
             twist[:rows] = present + change * scale
 
@@ -473,9 +479,22 @@ class ArmController:
         """Narrow ``bounds`` (2, nv) to ``v_last +- a_max dt`` (in place), the position and
         speed box first: where the two do not meet, the nearest edge of the box wins; then
         likewise to the jerk limit's ``2 v_last - v_prev +- j_max dt^2``."""
-        _narrow(bounds, self._v_last, self._a_max * dt_s)
+        acceleration_step, jerk_step, _ = self._steps(dt_s)
+        _narrow(bounds, self._v_last, acceleration_step)
         if self._jerk_limited:
-            _narrow(bounds, 2.0 * self._v_last - self._v_before_last, self._j_max * dt_s * dt_s)
+            _narrow(bounds, 2.0 * self._v_last - self._v_before_last, jerk_step)
+
+    def _steps(self, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(``a_max dt``, ``j_max dt^2``, ``a_max dt SPEED_UP_MARGIN``) (nv,) each, computed
+        again only when ``dt_s`` changes."""
+        if dt_s != self._steps_dt_s:
+            self._steps_dt_s = dt_s
+            self._step_arrays = (
+                self._a_max * dt_s,
+                self._j_max * dt_s * dt_s,
+                self._a_max * (dt_s * SPEED_UP_MARGIN),
+            )
+        return self._step_arrays
 
     def step(
         self,
