@@ -248,9 +248,10 @@ class ArmController:
             pseudo_inverse = capability = self._pseudo_inverse(task, self._pseudo_inverse_damping)
         singularity = _nearness_to_singularity(pseudo_inverse)
         if self._acceleration_limited:
-            self._approach_within_braking(
-                p_target_world, rotation_target_world, capability, dt_s, shaped=singularity == 0.0
-            )
+            with np.errstate(divide="ignore"):  # a joint rate of 0 along a lag: no limit (inf)
+                self._approach_within_braking(
+                    p_target_world, rotation_target_world, capability, dt_s, singularity == 0.0
+                )
         else:
             twist[:3] = p_target_world - config.tool_position
             twist[:3] *= inv_dt
@@ -429,8 +430,7 @@ class ArmController:
         present = config.tool_jacobian[:rows].dot(self._v_last)
         change = twist[:rows] - present
         joint_change = np.abs(pseudo_inverse.dot(change))
-        with np.errstate(divide="ignore"):
-            scale = float(np.min(self._steps(dt_s)[2] / joint_change))
+        scale = float(np.min(self._steps(dt_s)[2] / joint_change))
         if scale < 1.0:
             twist[:rows] = present + change * scale
 
@@ -441,18 +441,19 @@ class ArmController:
         matching columns of ``J^+``): ``lag / dt`` or, if lower, the speed from which the
         tool still brakes on it: ``sqrt(2 a |lag|)`` and ``(|lag| sqrt(j))^(2/3)``, ``a``
         and ``j`` being the tool acceleration and jerk the joint limits allow along the
-        lag, with a margin for the rest of the motion."""
+        lag, with a margin for the rest of the motion. Runs under ``np.errstate(divide=
+        "ignore")`` (set by the caller once a cycle): a joint that does not move along the
+        lag limits nothing."""
         size = math.sqrt(lag.dot(lag))
         if size < _SMALL_LAG:
             return lag / dt_s
         # tool_acceleration_limit for a_max and j_max, the joint rates along the lag once.
         joint_rates = np.abs(pseudo_inverse.dot(lag / size))
-        with np.errstate(divide="ignore"):
-            acceleration = CAPABILITY_MARGIN * float(np.min(self._a_max / joint_rates))
-            speed = min(size / dt_s, math.sqrt(2.0 * acceleration * size))
-            if self._jerk_limited:  # braking from v at jerk j covers v^1.5 / sqrt(j)
-                jerk = CAPABILITY_MARGIN * float(np.min(self._j_max / joint_rates))
-                speed = min(speed, (size * math.sqrt(jerk)) ** (2.0 / 3.0))
+        acceleration = CAPABILITY_MARGIN * float(np.min(self._a_max / joint_rates))
+        speed = min(size / dt_s, math.sqrt(2.0 * acceleration * size))
+        if self._jerk_limited:  # braking from v at jerk j covers v^1.5 / sqrt(j)
+            jerk = CAPABILITY_MARGIN * float(np.min(self._j_max / joint_rates))
+            speed = min(speed, (size * math.sqrt(jerk)) ** (2.0 / 3.0))
         return lag * (speed / size)
 
     def _brake_before_limits(self, bounds: np.ndarray, distance: np.ndarray, dt_s: float) -> None:
