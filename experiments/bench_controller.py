@@ -1,49 +1,61 @@
-"""Benchmark: predforce's per-cycle controller time vs pink's ``solve_ik`` on the same task.
+"""Benchmark: predforce's whole-arm controller cycle vs a minimal cycle and pink's ``solve_ik``.
 
-What is measured, on each robot, on the default ``hinge-panel`` scenario (robot overridden):
+What is measured, on each robot, on the default ``hinge-panel`` scenario (robot overridden),
+side by side in one run:
 
-1. **predforce cycle** [us]: the controller part of one closed-loop cycle, exactly as in
-   :func:`predforce.simulation.simulate`: ``PredictiveForceGenerator.target`` (tangent
-   estimator update + predictive-force rule + orientation follower), the command rate limit
-   (``step_toward`` + ``turn_toward``), ``ArmController.step`` (kinematics + QP build + QP
-   solve) and ``pin.integrate``. The plant, the delay lines, the force FK and the logging
-   are driven exactly as ``simulate`` does but are outside the timer. Timed with
-   ``time.perf_counter_ns`` on every cycle of a real closed-loop run, with OSQP (default)
-   and with daqp. The loop runs exactly ``--cycles`` cycles (it does not stop when the
-   panel reaches its end stop, so long runs include cycles pushing against the stop).
-2. **simulation throughput** [cycles/s]: full ``simulate()`` cycles per second (plant,
-   measurement, controller, logging), measured between the first and the last progress
-   callback, so setup (reach-check IK) and the metrics are excluded.
-3. **pink** [us]: ``pink.solve_ik`` on the same task, replaying the target sequence
-   ``(p_target, R_target)`` that predforce's OSQP run sent to its QP, from the same start
+1. **whole-arm cycle** [us] (``cycle_us_median/p99``): the public :meth:`OnboardLoop.step`
+   (measurement guard, point filter, tangent estimator, predictive-force rule, rate limits,
+   supervisor, ``ArmController.step``: kinematics, collision distances and damper rows,
+   acceleration and jerk limits with the lag shaping, QP build, daqp solve) plus the
+   ``pin.integrate`` that applies it, with the controller exactly as a scenario builds it
+   (``build_onboard``: collision rows on, the arm's acceleration and jerk limits, the default
+   solver daqp). The world (sensor, grasp spring, truss, its clearance) runs outside the
+   timer. Timed with ``time.perf_counter_ns`` on every cycle of a real closed-loop run of
+   exactly ``--cycles`` cycles (it does not stop when the panel reaches its end stop).
+2. **box cycle** [us]: the same with ``collision_avoidance: false`` (no collision rows), for
+   reference.
+3. **minimal cycle** [us]: a hand-written differential-IK cycle (:func:`run_minimal`):
+   tool placement and Jacobian, ``H = J^T W J + lambda I``, ``c``, the position and
+   velocity box, ``daqp.solve``, ``pin.integrate``, replaying the whole-arm run's target
+   sequence ``(p_target, R_target)`` from the same start; the floor of any Python cycle.
+4. **simulation throughput** [cycles/s]: full ``simulate()`` cycles per second (plant,
+   measurement, controller, clearance, logging), measured between the first and the last
+   progress callback, so setup (reach-check IK) and the metrics are excluded.
+5. **pink** [us]: ``pink.solve_ik`` on the same replayed targets, from the same start
    configuration. Tasks mirror predforce's QP term by term: pink squares its task costs,
    so cost = sqrt(predforce weight) (frame: position 1, orientation sqrt(0.1); posture
    sqrt(1e-3) toward ``q_home`` with gain ``k_q dt``; Tikhonov damping 1e-6); limits are
    pink's defaults (configuration limit, gain 0.5, and velocity limit, with the model's
-   velocity limits set to predforce's ``v_max``). Only ``solve_ik`` + the configuration
-   update (``integrate_inplace``: integrate + forward kinematics) are timed. Every solver in
+   velocity limits set to predforce's ``v_max``); pink has no acceleration limits and no
+   collision rows (plain IK). Only ``solve_ik`` + the configuration update
+   (``integrate_inplace``: integrate + forward kinematics) are timed. Every solver in
    ``qpsolvers.available_solvers`` is run; "fastest" is the one with the lowest median.
-   pink+OSQP runs with qpsolvers' defaults (OSQP's default tolerances, set up from scratch
-   every call) and once more with predforce's tolerances (``eps_abs = eps_rel = 1e-10``).
-   The largest tool-position gap between pink's and predforce's trajectories is printed to
-   show both solve the same problem.
-4. **where the time goes** (panda, else the first robot; OSQP): separate timers around the estimator
-   update and predict, the orientation follower, the rest of the rule and rate limits, the
-   kinematics, the QP build, the QP solve and the integration (instance-level wrappers,
-   in a separate run, so their small overhead does not touch the numbers above).
-5. **memory** (panda, else the first robot): peak resident memory (``ru_maxrss``) of a
+   pink+OSQP runs with qpsolvers' defaults and once more with predforce's tolerances
+   (``eps_abs = eps_rel = 1e-10``). The largest tool-position gap between a replay and the
+   whole-arm run is printed (the whole-arm arm lags a little where its acceleration
+   limits bind, which the replays do not have).
+6. **ratios**: whole-arm / pink's fastest (target < 1) and whole-arm / minimal (target <= 2).
+7. **where the time goes** (panda, else the first robot; whole-arm): separate timers around
+   the estimator, the orientation follower, the kinematics, the collision distances (coal)
+   and rows, the pseudo-inverses, the acceleration and lag shaping, the rest of the QP
+   build, the solve and the integration (instance-level wrappers, in a separate run, so
+   their small overhead does not touch the numbers above).
+8. **memory** (panda, else the first robot): peak resident memory (``ru_maxrss``) of a
    fresh process that runs ``simulate()`` for 60 s of simulated time at 1 kHz (60 000
    cycles, ``stop_on_completion`` off) with the log streamed to ``log.csv``, next to the
    same process's peak after imports and set-up, before the run (``--quick``: 3 s).
 
 The machine is shared and noisy, so every measurement is repeated ``--repeats`` times
-(default 3), interleaved (predforce OSQP, daqp, simulate, breakdown, pink, then again), and
-the repeat with the lowest median is reported: the loop is deterministic, so each repeat
-does the same work and background load can only add time.
+(default 3), interleaved (whole-arm, box, minimal, simulate, breakdown, pink, then again),
+and the repeat with the lowest median is reported: the loop is deterministic, so each
+repeat does the same work and background load can only add time.
 
 The printed tables are Markdown; the last line of output is one JSON object mapping each
-robot to its numbers (predforce with OSQP). pink is optional (``pip install '.[bench]'``);
-without it the pink columns are null.
+robot to its numbers (``docs/method.md`` 5.8: ``cycle_us_median``, ``cycle_us_p99``,
+``pink_osqp_us_median``, ``pink_fastest_us_median``, ``sim_cycles_per_s``, and
+``box_cycle_us_median/p99``, ``minimal_cycle_us_median``, ``cycle_over_pink_fastest``,
+``cycle_over_minimal``, the breakdown robot's ``breakdown_us_mean``). pink is optional
+(``pip install '.[bench]'``); without it the pink columns are null.
 
 Usage::
 
