@@ -222,3 +222,28 @@ def test_near_the_boom_the_rows_keep_clear_where_the_box_qp_cuts_in() -> None:
     assert on["min_clearance_m"] >= 0.0  # measured +5 mm (the 5 mm margin)
     assert on["completed"] and off["completed"]
     assert on["normal_force_ratio"] <= 1.5 * off["normal_force_ratio"]
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(0.01, 0.5))
+def test_the_rows_in_use_come_first_and_the_rest_are_padded(seed: int, reach_m: float) -> None:
+    # The controller's row braking and the hold check read only the first row_count rows.
+    rng = np.random.default_rng(seed)
+    wall = box_obstacle("wall", [0.55, 0.0, 0.3], [0.1, 0.5, 0.4], np.eye(3))
+    constraint = CollisionConstraint(PANDA, [wall])
+    data = PANDA.model.createData()
+    for _ in range(3):  # the padding of a cycle with fewer rows than the last one too
+        q = np.clip(PANDA.q_home + rng.normal(0.0, 0.4, PANDA.nq), PANDA.q_min, PANDA.q_max)
+        pin.computeJointJacobians(PANDA.model, data, q)
+        G, h = constraint.rows(data, reach_m)
+        k = constraint.row_count
+        distances, pairs = constraint.scene.distances_m, constraint.rows_pairs
+        assert 0 <= k <= constraint.max_rows
+        assert (pairs[:k] >= 0).all() and (pairs[k:] == -1).all()
+        assert (distances[pairs[:k]] < max(constraint.influence_m, reach_m)).all()
+        np.testing.assert_array_equal(constraint.row_distances_m[:k], distances[pairs[:k]])
+        assert np.isinf(constraint.row_distances_m[k:]).all()
+        assert not G[k:].any() and (h[k:] == 1.0).all()
+        v = rng.normal(0.0, 1.0, PANDA.nv)
+        pair = constraint.binding(v)
+        assert pair == -1 or pair in pairs[:k]

@@ -20,6 +20,7 @@ from predforce.control.qp import (
     make_solver,
     solve_ik,
 )
+from predforce.control.qp.controller import CAPABILITY_DAMPING
 from predforce.errors import ConfigError, UnreachableError
 from predforce.robots.arm import load_robot
 
@@ -310,3 +311,16 @@ def test_a_missing_solver_package_names_what_to_install(
         make_solver(name, 7)
     assert error.value.field == "solver" and error.value.value == name
     assert hint in error.value.reason
+
+
+def test_the_two_pseudo_inverses_are_the_damped_formula() -> None:
+    # Both come from one Gram matrix through LAPACK's LU directly (the hot path's form).
+    robot = load_robot("panda")
+    controller = ArmController(robot)
+    J = controller.configuration.tool_jacobian
+    for task in (J, J[:3]):
+        rows = task.shape[0]
+        null_space, capability = controller._pseudo_inverses(task)
+        for got, mu in ((null_space, 1e-6), (capability, CAPABILITY_DAMPING)):
+            expected = task.T @ np.linalg.inv(task @ task.T + mu * np.eye(rows))
+            np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12)
