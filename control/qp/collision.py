@@ -103,6 +103,9 @@ class CollisionConstraint:
         for joint in range(1, robot.model.njoints):
             for moving in robot.model.supports[joint][1:]:
                 self._support[joint, int(robot.model.idx_vs[moving])] = 1.0
+        # Per pair, the support of its first and of its second body's joint (P, nv).
+        self._support_first = self._support[self.scene.pair_joints[:, 0]]
+        self._support_second = self._support[self.scene.pair_joints[:, 1]]
         self._points, self._normals = np.zeros((2 * max_rows, 6)), np.zeros((2 * max_rows, 6))
         self.G = np.zeros((max_rows, robot.nv))
         self.h = np.ones(max_rows)
@@ -110,6 +113,8 @@ class CollisionConstraint:
         """The pair of each row at the last :meth:`rows` (-1: a padded row)."""
         self.row_distances_m = np.full(max_rows, np.inf)
         """The distance of each row's pair at the last :meth:`rows` [m] (inf: padded)."""
+        self.row_count = 0
+        """Rows in use at the last :meth:`rows` (the first ones; the rest are padded)."""
         self.nearest_m = float("inf")
         """The smallest pair distance at the last :meth:`rows` [m]."""
         self.holding = False
@@ -119,7 +124,7 @@ class CollisionConstraint:
         self._free_cycles = 0
         self._inside = np.zeros(self.scene.count, dtype=bool)
         self._untrusted = np.zeros(self.scene.count, dtype=bool)
-        self._first, self._report_inside = True, False
+        self._first, self._report_inside, self._any_inside = True, False, False
 
     def rows(self, data: pin.Data, reach_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """(G (M, nv), h (M,)) at the joint placements and Jacobians of ``data``.
@@ -138,14 +143,19 @@ class CollisionConstraint:
         h[:] = 1.0
         self.rows_pairs[:] = -1
         self.row_distances_m[:] = np.inf
+        self.row_count = 0
         if not self.scene.count:
             return G, h
         if self._first:  # pairs inside at the start: no rows, reported by observe()
             self._start_inside(distances)
-        elif self._inside.any():  # a self pair inside at the start has rows once clear
+        elif self._any_inside:  # a self pair inside at the start has rows once clear
             self._inside &= distances <= self.security_m
             self._inside |= self._untrusted
-        near = np.flatnonzero((distances < max(self.influence_m, reach_m)) & ~self._inside)
+            self._any_inside = bool(self._inside.any())
+        within = distances < max(self.influence_m, reach_m)
+        if self._any_inside:
+            within &= ~self._inside
+        near = np.flatnonzero(within)
         self.nearest_m = float(distances.min())
         if near.size > self.max_rows:
             near = near[np.argpartition(distances[near], self.max_rows - 1)[: self.max_rows]]
@@ -163,14 +173,15 @@ class CollisionConstraint:
         # n^T J(p) of a point p on joint j's body, from the WORLD-frame Jacobians (twists at
         # the world origin, data.J): n^T J_lin + (p x n)^T J_ang over the dofs that move j.
         J = data.J
-        joints = self.scene.pair_joints[near]
         both = normals[:, :3] @ J[:3] + moments @ J[3:]
-        both *= self._support[np.concatenate((joints[:, 0], joints[:, 1]))]
+        both[:k] *= self._support_first[near]
+        both[k:] *= self._support_second[near]
         np.subtract(both[:k], both[k:], out=G[:k])
-        np.maximum(self._slope * (distances[near] - self.security_m), 0.0, out=h[:k])
+        near_m = distances[near]
+        np.maximum(self._slope * (near_m - self.security_m), 0.0, out=h[:k])
         self.rows_pairs[:k] = near
-        self.row_distances_m[:] = np.inf
-        self.row_distances_m[:k] = distances[near]
+        self.row_distances_m[:k] = near_m
+        self.row_count = k
         return G, h
 
     def _start_inside(self, distances: np.ndarray) -> None:
@@ -183,13 +194,14 @@ class CollisionConstraint:
         untrusted = np.unique(obstacle_pairs[self._inside & (obstacle_pairs >= 0)])
         self._untrusted = np.isin(obstacle_pairs, untrusted) & (obstacle_pairs >= 0)
         self._inside |= self._untrusted
-        self._report_inside = bool(self._inside.any())
+        self._report_inside = self._any_inside = bool(self._inside.any())
 
     def binding(self, v: np.ndarray) -> int:
         """The pair whose row holds ``v`` at its limit (the nearest such), or -1."""
-        rows = np.flatnonzero(
-            (self.rows_pairs >= 0) & (self.G @ v >= self.h - BINDING_TOLERANCE_M_PER_S)
-        )
+        k = self.row_count  # the rows in use come first
+        if k == 0:
+            return -1
+        rows = np.flatnonzero(self.G[:k] @ v >= self.h[:k] - BINDING_TOLERANCE_M_PER_S)
         if rows.size == 0:
             return -1
         distances = self.scene.distances_m[self.rows_pairs[rows]]

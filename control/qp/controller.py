@@ -61,6 +61,7 @@ import math
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dgesv as _dgesv
 
 from predforce.control.qp.collision import CollisionConstraint
 from predforce.control.qp.configuration import Configuration
@@ -170,6 +171,7 @@ class ArmController:
         self._n = n
         self._regularisation_eye = np.eye(n) * self.damping_task.weight
         self._identity = np.eye(n)
+        self._posture_residue = self._identity * (self.posture_task.weight * SINGULAR_POSTURE_SHARE)
         self._pseudo_inverse_damping = np.eye(6) * _PSEUDO_INVERSE_DAMPING
         self._capability_damping = np.eye(6) * CAPABILITY_DAMPING
         self._task_weights = self.frame_task.weights()[:, None]
@@ -188,10 +190,13 @@ class ArmController:
         self._j_max = _per_dof(robot.j_max, n, derivative_limits)
         self._braked = np.isfinite(self._a_max)
         self._acceleration_limited = bool(self._braked.any())
+        self._all_braked = bool(self._braked.all())
         self._jerk_limited = bool(np.isfinite(self._j_max).any())
         self._v_last = np.zeros(n)
         self._v_before_last = np.zeros(n)
         self._rows_held = False
+        self._steps_dt_s = math.nan
+        self._step_arrays = (self._a_max, self._j_max, self._a_max)
         self._p_target_last: np.ndarray | None = None
         self._rotation_target_last: np.ndarray | None = None
         v_max = self.velocity_limit.v_max
@@ -238,19 +243,21 @@ class ArmController:
         twist = self._twist
         J = config.tool_jacobian
         task = J if rotation_target_world is not None else J[:3]
-        pseudo_inverse = self._pseudo_inverse(task, self._pseudo_inverse_damping)
-        singularity = _nearness_to_singularity(pseudo_inverse)
-        capability = pseudo_inverse
         if self._acceleration_limited:
-            capability = self._pseudo_inverse(task, self._capability_damping)
-            self._approach_within_braking(
-                p_target_world,
-                rotation_target_world,
-                capability,
-                dt_s,
-                shaped=singularity == 0.0,
-                held=self._rows_held,
-            )
+            pseudo_inverse, capability = self._pseudo_inverses(task)
+        else:
+            pseudo_inverse = capability = self._pseudo_inverse(task, self._pseudo_inverse_damping)
+        singularity = _nearness_to_singularity(pseudo_inverse)
+        if self._acceleration_limited:
+            with np.errstate(divide="ignore"):  # a joint rate of 0 along a lag: no limit (inf)
+                self._approach_within_braking(
+                    p_target_world,
+                    rotation_target_world,
+                    capability,
+                    dt_s,
+                    shaped=singularity == 0.0,
+                    held=self._rows_held,
+                )
         else:
             twist[:3] = p_target_world - config.tool_position
             twist[:3] *= inv_dt
@@ -280,8 +287,11 @@ class ArmController:
         posture = self._identity - pseudo_inverse.dot(task)
         posture *= self.posture_task.weight
         # w_s: the share SINGULAR_POSTURE_SHARE of w_q, the whole of it near a singularity.
-        residue = SINGULAR_POSTURE_SHARE + singularity * (1.0 - SINGULAR_POSTURE_SHARE)
-        posture += self._identity * (self.posture_task.weight * residue)
+        if singularity == 0.0:
+            posture += self._posture_residue
+        else:
+            residue = SINGULAR_POSTURE_SHARE + singularity * (1.0 - SINGULAR_POSTURE_SHARE)
+            posture += self._identity * (self.posture_task.weight * residue)
         H += posture
         if self._vector_space:
             c = posture.dot(q - self.q_home) * self.posture_task.gain
@@ -343,16 +353,17 @@ class ArmController:
         the Panda can, and it went 66 mm into a wall."""
         collision = self.collision
         assert collision is not None
-        gap = collision.row_distances_m - collision.security_m
-        rows = np.isfinite(gap)
-        if rows.any():
-            deceleration = CAPABILITY_MARGIN * np.abs(G[rows]).dot(self._a_max)
-            h = h.copy()
-            h[rows] = np.minimum(
-                h[rows], braking_speed(np.maximum(gap[rows], 0.0), deceleration, dt_s)
-            )
-        reachable = np.minimum(G * bounds[0], G * bounds[1]).sum(axis=1)
-        return np.maximum(h, reachable)
+        h = h.copy()
+        k = collision.row_count  # the rows in use come first; padded ones keep h = 1
+        if k:
+            used, used_h = G[:k], h[:k]
+            gap = collision.row_distances_m[:k] - collision.security_m
+            deceleration = CAPABILITY_MARGIN * np.abs(used).dot(self._a_max)
+            braking = braking_speed(np.maximum(gap, 0.0), deceleration, dt_s)
+            np.minimum(used_h, braking, out=used_h)
+            reachable = np.minimum(used * bounds[0], used * bounds[1]).sum(axis=1)
+            np.maximum(used_h, reachable, out=used_h)
+        return h
 
     @staticmethod
     def _pseudo_inverse(task_jacobian: np.ndarray, damping: np.ndarray) -> np.ndarray:
@@ -362,7 +373,16 @@ class ArmController:
         rows = task_jacobian.shape[0]
         gram = task_jacobian.dot(task_jacobian.T)
         gram += damping[:rows, :rows]
-        return np.linalg.solve(gram, task_jacobian).T
+        return _solve(gram, task_jacobian).T
+
+    def _pseudo_inverses(self, task_jacobian: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_pseudo_inverse` with the null-space damping and with the capability
+        damping, from one Gram matrix."""
+        rows = task_jacobian.shape[0]
+        gram = task_jacobian.dot(task_jacobian.T)
+        null_space = _solve(gram + self._pseudo_inverse_damping[:rows, :rows], task_jacobian)
+        capability = _solve(gram + self._capability_damping[:rows, :rows], task_jacobian)
+        return null_space.T, capability.T
 
     def _approach_within_braking(
         self,
@@ -421,8 +441,7 @@ class ArmController:
         present = config.tool_jacobian[:rows].dot(self._v_last)
         change = twist[:rows] - present
         joint_change = np.abs(pseudo_inverse.dot(change))
-        with np.errstate(divide="ignore"):
-            scale = float(np.min(self._a_max * (dt_s * SPEED_UP_MARGIN) / joint_change))
+        scale = float(np.min(self._steps(dt_s)[2] / joint_change))
         if scale < 1.0:
             twist[:rows] = present + change * scale
 
@@ -433,19 +452,18 @@ class ArmController:
         matching columns of ``J^+``): ``lag / dt`` or, if lower, the speed from which the
         tool still brakes on it: ``sqrt(2 a |lag|)`` and ``(|lag| sqrt(j))^(2/3)``, ``a``
         and ``j`` being the tool acceleration and jerk the joint limits allow along the
-        lag, with a margin for the rest of the motion."""
+        lag, with a margin for the rest of the motion. Runs under ``np.errstate(divide=
+        "ignore")`` (set by the caller once a cycle): a joint that does not move along the
+        lag limits nothing."""
         size = math.sqrt(lag.dot(lag))
         if size < _SMALL_LAG:
             return lag / dt_s
-        direction = lag / size
-        acceleration = CAPABILITY_MARGIN * tool_acceleration_limit(
-            pseudo_inverse, self._a_max, direction
-        )
+        # tool_acceleration_limit for a_max and j_max, the joint rates along the lag once.
+        joint_rates = np.abs(pseudo_inverse.dot(lag / size))
+        acceleration = CAPABILITY_MARGIN * float(np.min(self._a_max / joint_rates))
         speed = min(size / dt_s, math.sqrt(2.0 * acceleration * size))
         if self._jerk_limited:  # braking from v at jerk j covers v^1.5 / sqrt(j)
-            jerk = CAPABILITY_MARGIN * tool_acceleration_limit(
-                pseudo_inverse, self._j_max, direction
-            )
+            jerk = CAPABILITY_MARGIN * float(np.min(self._j_max / joint_rates))
             speed = min(speed, (size * math.sqrt(jerk)) ** (2.0 / 3.0))
         return lag * (speed / size)
 
@@ -453,6 +471,12 @@ class ArmController:
         """Where a joint has an acceleration limit, its position bounds (2, nv) become the
         speeds from which it can still brake before the limit (in place). ``distance`` holds
         the rows ``q_min - q`` and ``q_max - q``; a joint outside keeps its sign there."""
+        if self._all_braked:  # both rows in one call: toward = -(q_min - q), q_max - q
+            toward = distance * _TOWARD_LIMIT
+            speed = braking_speed(np.maximum(toward, 0.0), self._a_max, dt_s)
+            speed *= _TOWARD_LIMIT
+            np.copyto(bounds, np.where(toward < 0.0, distance, speed))
+            return
         braked = self._braked
         a_max = self._a_max[braked]
         lower, upper = distance[0, braked], distance[1, braked]
@@ -467,9 +491,22 @@ class ArmController:
         """Narrow ``bounds`` (2, nv) to ``v_last +- a_max dt`` (in place), the position and
         speed box first: where the two do not meet, the nearest edge of the box wins; then
         likewise to the jerk limit's ``2 v_last - v_prev +- j_max dt^2``."""
-        _narrow(bounds, self._v_last, self._a_max * dt_s)
+        acceleration_step, jerk_step, _ = self._steps(dt_s)
+        _narrow(bounds, self._v_last, acceleration_step)
         if self._jerk_limited:
-            _narrow(bounds, 2.0 * self._v_last - self._v_before_last, self._j_max * dt_s * dt_s)
+            _narrow(bounds, 2.0 * self._v_last - self._v_before_last, jerk_step)
+
+    def _steps(self, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(``a_max dt``, ``j_max dt^2``, ``a_max dt SPEED_UP_MARGIN``) (nv,) each, computed
+        again only when ``dt_s`` changes."""
+        if dt_s != self._steps_dt_s:
+            self._steps_dt_s = dt_s
+            self._step_arrays = (
+                self._a_max * dt_s,
+                self._j_max * dt_s * dt_s,
+                self._a_max * (dt_s * SPEED_UP_MARGIN),
+            )
+        return self._step_arrays
 
     def step(
         self,
@@ -530,6 +567,8 @@ class ArmController:
         return pin.integrate(self.robot.model, np.asarray(q, np.float64), np.asarray(v) * dt_s)
 
 
+_TOWARD_LIMIT = np.array([[-1.0], [1.0]])
+"""Sign of the motion toward the lower and the upper limit (rows of the (2, nv) bounds)."""
 _PSEUDO_INVERSE_DAMPING = 1e-6
 """``mu`` of the damped pseudo-inverse that defines the posture's null space [m^2]."""
 _SMALL_LAG = 1e-9
@@ -556,6 +595,16 @@ SPEED_UP_MARGIN = 0.9
 CAPABILITY_MARGIN = 0.5
 """Share of the tool acceleration the joint limits allow that closing a lag may use; the
 rest is left to the target's own motion and the posture."""
+
+
+def _solve(matrix: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(matrix, right)`` for a small square ``matrix``: the same LAPACK LU
+    (``dgesv``) called directly, without numpy's ~7 us of wrapping (measured: 8.4 -> 1.3
+    us for 6 x 7); numpy's own call, and its error, where LAPACK reports a singular matrix."""
+    _lu, _pivots, solution, info = _dgesv(matrix, right)
+    if info != 0:
+        return np.linalg.solve(matrix, right)
+    return solution
 
 
 def _nearness_to_singularity(pseudo_inverse: np.ndarray) -> float:
