@@ -530,7 +530,7 @@ class ArmController:
                 result = result._replace(v=self.braking_velocity(dt_s))
             self._v_before_last = self._v_last
             self._v_last = np.array(result.v, dtype=np.float64)
-            if problem.G is not None:
+            if problem.G is not None and problem.h is not None:
                 # A binding row leaves the redundancy, not the task's J^+, to get around it.
                 self._rows_held = bool(
                     (problem.G.dot(self._v_last) >= problem.h - ROW_BINDING_M_PER_S).any()
