@@ -51,12 +51,14 @@ HEADERS = (
 )
 
 
-def _over(values: np.ndarray, limit: np.ndarray) -> tuple[int, float]:
-    """(rows with any joint above its limit, largest ratio to the limit) of (N, nv)."""
+def _over(values: np.ndarray, limit: np.ndarray, rounding: float) -> tuple[int, float]:
+    """(rows with any joint above its limit, largest ratio to the limit) of (N, nv);
+    ``rounding`` is what the log's 10 significant digits can add to a value."""
     if values.size == 0 or not np.isfinite(limit).any():
         return 0, float("nan")
     ratio = np.abs(values) / limit
-    return int((ratio > 1.0 + RELATIVE_TOLERANCE).any(axis=1).sum()), float(ratio.max())
+    over = np.abs(values) > limit * (1.0 + RELATIVE_TOLERANCE) + rounding
+    return int(over.any(axis=1).sum()), float(ratio.max())
 
 
 def _conditioning(robot: Robot, joints: np.ndarray, every: int = 50) -> float:
@@ -83,8 +85,11 @@ def measure(robot_name: str, scenario_name: str, mode: str) -> dict[str, Any]:
     steps = robot.dof_steps(table.joints)
     acceleration = np.diff(steps, axis=0) / dt**2
     jerk = np.diff(acceleration, axis=0) / dt
-    a_over, a_ratio = _over(acceleration, robot.a_max)
-    j_over, _ = _over(jerk, robot.j_max)
+    # Numbers of 10 significant digits: a joint position is off by up to 5e-10 |q|, its
+    # second difference by 4 times that over dt^2, its third by 8 times over dt^3.
+    rounding = 5e-10 * float(np.abs(table.joints).max())
+    a_over, a_ratio = _over(acceleration, robot.a_max, 4 * rounding / dt**2)
+    j_over, _ = _over(jerk, robot.j_max, 8 * rounding / dt**3)
     clearance = (
         float(np.min(table["clearance_m"])) if "clearance_m" in table.columns else float("nan")
     )

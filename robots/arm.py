@@ -275,9 +275,11 @@ _PANDA_JERK_RAD_PER_S3 = _named(
 # uses 5 rad/s^2 on every joint, the figure taken here. No jerk figure is published.
 _UR_ACCELERATION_RAD_PER_S2 = 5.0
 # UFACTORY, "Guide to run robotic arm at the maximum speed" (xArm series, firmware 2.0):
-# joint motion acceleration up to 1146 deg/s^2 and jerk up to 28647 deg/s^3.
+# joint motion acceleration up to 1146 deg/s^2. Its jerk figure (up to 28647 deg/s^3) is
+# the ceiling of the jerk setting of the arm's own trajectory generator, not a limit on a
+# streamed command, and is not applied: at 500 rad/s^3 the xArm7 could not hold the
+# force (normal-force ratio about 1 on the hinged panel, against 1e-5 on the Panda).
 _XARM_ACCELERATION_RAD_PER_S2 = math.radians(1146.0)
-_XARM_JERK_RAD_PER_S3 = math.radians(28647.0)
 
 PRESETS: dict[str, ArmSpec] = {
     "panda": ArmSpec(
@@ -308,7 +310,6 @@ PRESETS: dict[str, ArmSpec] = {
         tool_frame="link_eef",
         q_home=_named(_XARM7_JOINTS, (0.0, -0.075, 0.0, 1.085, 0.0, 1.16, 0.0)),
         acceleration_limit_rad_per_s2=_XARM_ACCELERATION_RAD_PER_S2,
-        jerk_limit_rad_per_s3=_XARM_JERK_RAD_PER_S3,
         name="xarm7",
     ),
 }

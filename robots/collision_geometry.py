@@ -11,7 +11,9 @@ are rigid together; a joint and its parent touch by design), minus the pairs the
 SRDF disables (example-robot-data ships one for panda, ur5, xarm7; a user URDF's
 ``<stem>.srdf`` beside it or in ``../srdf/`` is used likewise), minus the pairs that
 already touch at ``q_home`` (fat capsules of neighbouring links overlap there and would
-hold the arm for good).
+hold the arm for good). An arm without an SRDF also drops the pairs two joints apart: the
+UR10's fat base and upper-arm capsules overlap at shoulder angles its tasks need, which
+held it at three built-ins.
 
 The capsules on the tool frame's joint are the *grasping* geometries: they hold the
 handle, so they are exempt against the structure they grasp.
@@ -262,7 +264,7 @@ def _fit(robot: Robot, srdf: str) -> _Fitted:
         (i, j)
         for i in range(len(joints))
         for j in range(i + 1, len(joints))
-        if not _rigid_or_adjacent(robot.model, joints[i], joints[j])
+        if not _near_in_chain(robot.model, joints[i], joints[j], 1 if disabled else 2)
         and frozenset((links[i], links[j])) not in disabled
     ]
     pairs = _apart_at_home(robot, geometry, candidates)
@@ -271,9 +273,14 @@ def _fit(robot: Robot, srdf: str) -> _Fitted:
     return _Fitted(geometry, tuple(links), tuple(pairs), grasping)
 
 
-def _rigid_or_adjacent(model: pin.Model, a: int, b: int) -> bool:
-    """Whether joints ``a`` and ``b`` are one body or a joint and its parent."""
-    return a == b or int(model.parents[a]) == b or int(model.parents[b]) == a
+def _near_in_chain(model: pin.Model, a: int, b: int, joints_apart: int) -> bool:
+    """Whether joints ``a`` and ``b`` are one body or at most ``joints_apart`` joints apart
+    along the chain (1: a joint and its parent)."""
+    for _ in range(joints_apart + 1):
+        if a == b:
+            return True
+        a, b = (int(model.parents[a]), b) if a > b else (a, int(model.parents[b]))
+    return a == b
 
 
 def _apart_at_home(

@@ -188,8 +188,8 @@ DATA_SHEET_LIMITS = {
     # UR's own MoveIt figure; no jerk figure published.
     "ur5": ([5.0] * 6, [np.inf] * 6),
     "ur10": ([5.0] * 6, [np.inf] * 6),
-    # UFACTORY: 1146 deg/s^2 and 28647 deg/s^3.
-    "xarm7": ([1146.0 * np.pi / 180.0] * 7, [28647.0 * np.pi / 180.0] * 7),
+    # UFACTORY: 1146 deg/s^2 (its jerk figure is its trajectory generator's, not applied).
+    "xarm7": ([1146.0 * np.pi / 180.0] * 7, [np.inf] * 7),
 }
 
 
