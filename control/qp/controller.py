@@ -57,11 +57,13 @@ first cycle and only updated, warm started, afterwards).
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dgesv as _dgesv
 
 from predforce.control.qp.collision import CollisionConstraint
 from predforce.control.qp.configuration import Configuration
@@ -597,11 +599,21 @@ CAPABILITY_MARGIN = 0.5
 rest is left to the target's own motion and the posture."""
 
 
+@functools.cache
+def _dgesv() -> Callable[..., Any]:
+    """LAPACK's ``dgesv`` through scipy, imported at the first solve rather than with the
+    controller (scipy is ~160 ms of import an on-board process that never solves need not
+    pay)."""
+    from scipy.linalg.lapack import dgesv
+
+    return dgesv
+
+
 def _solve(matrix: np.ndarray, right: np.ndarray) -> np.ndarray:
     """``np.linalg.solve(matrix, right)`` for a small square ``matrix``: the same LAPACK LU
     (``dgesv``) called directly, without numpy's ~7 us of wrapping (measured: 8.4 -> 1.3
     us for 6 x 7); numpy's own call, and its error, where LAPACK reports a singular matrix."""
-    _lu, _pivots, solution, info = _dgesv(matrix, right)
+    _lu, _pivots, solution, info = _dgesv()(matrix, right)
     if info != 0:
         return np.linalg.solve(matrix, right)
     return solution
