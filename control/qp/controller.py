@@ -1,11 +1,11 @@
-"""Differential-IK arm controller: one box QP in the joint velocities per control cycle.
+"""Whole-arm controller: one QP in the joint velocities per control cycle.
 
 Every cycle ``step`` solves
 
 .. math::
 
     \\min_v \\; \\tfrac12 \\|J v - \\xi_d\\|_W^2
-          + \\tfrac12 w_q \\|v - k_q (q_{home} - q)\\|^2 + \\tfrac12 \\lambda \\|v\\|^2
+          + \\tfrac12 (v - v_p)^\\top (w_q N + w_s I) (v - v_p) + \\tfrac12 \\lambda \\|v\\|^2
     \\quad \\text{s.t.} \\quad \\max(g\\tfrac{q_{min} - q}{dt}, -v_{max}) \\le v
                         \\le \\min(g\\tfrac{q_{max} - q}{dt}, v_{max})
 
@@ -15,7 +15,9 @@ symbol          meaning
 J               tool Jacobian (6, nv), LOCAL_WORLD_ALIGNED, linear rows first
 xi_d            desired tool twist reaching the target in one cycle, norm-capped
 W               diag(w_p I3, w_o I3); w_o = 0 when no rotation target is given
-w_q, k_q        posture weight and gain [1/s] (redundancy resolution toward q_home)
+w_q, k_q        posture weight and gain [1/s]: v_p = k_q (q_home - q) in the task's
+                null space N = I - J^+ J; w_s a share of w_q on every joint (all of it
+                near a singularity)
 lambda          damping (keeps H positive definite near singularities)
 g               configuration-limit gain (fraction of the distance to a limit per cycle)
 v_max           joint speed limits [rad/s]
