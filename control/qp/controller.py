@@ -67,7 +67,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from predforce.control.qp.collision import CollisionConstraint
+from predforce.control.qp.collision import BINDING_TOLERANCE_M_PER_S, CollisionConstraint
 from predforce.control.qp.configuration import Configuration
 from predforce.control.qp.limits import (
     ConfigurationLimit,
@@ -279,7 +279,7 @@ class ArmController:
         else:
             twist[3:] = 0.0
             weights = self._task_weights_position_only
-        # H = J^T W J + w_q N + lambda I,  c = w_q k_q N (q - q_home) - J^T W xi_d.
+        # H = J^T W J + P + lambda I, c = P k_q (q - q_home) - J^T W xi_d, P = w_q N + w_s I.
         WJ = J * weights
         H = J.T.dot(WJ)
         H += self._regularisation_eye
@@ -537,7 +537,7 @@ class ArmController:
             if problem.G is not None and problem.h is not None:
                 # A binding row leaves the redundancy, not the task's J^+, to get around it.
                 self._rows_held = bool(
-                    (problem.G.dot(self._v_last) >= problem.h - ROW_BINDING_M_PER_S).any()
+                    (problem.G.dot(self._v_last) >= problem.h - BINDING_TOLERANCE_M_PER_S).any()
                 )
         return result
 
@@ -584,10 +584,6 @@ to the QP rather than asked of the joints at any cost."""
 ROUND_AN_OBSTACLE_LAG_M = 1e-3
 """A tool lag below this, while a collision row holds the arm, is left to the redundancy
 (the twist is not scaled); above it the target is past the obstacle [m]."""
-ROW_BINDING_M_PER_S = 1e-4
-"""A collision row within this of its bound holds the arm: the next cycle's twist change is
-not scaled (scaled along the task's J^+, it kept the Panda's elbow against a boom it could
-have gone round: held to the end, where unscaled it completes)."""
 SINGULAR_SIGMA = 0.05
 """A task Jacobian whose pseudo-inverse has an entry above ``1 / SINGULAR_SIGMA`` (20 rad
 per m or per rad) counts as near a singularity."""
@@ -640,9 +636,9 @@ def tool_acceleration_capability(robot: Robot, q: np.ndarray, direction: np.ndar
     a_max = _per_dof(robot.a_max, robot.nv, True)
     configuration = Configuration(robot)
     configuration.update(q)
-    task = configuration.tool_jacobian
-    gram = task.dot(task.T) + np.eye(6) * _PSEUDO_INVERSE_DAMPING
-    pseudo_inverse = np.linalg.solve(gram, task).T
+    pseudo_inverse = ArmController._pseudo_inverse(
+        configuration.tool_jacobian, np.eye(6) * CAPABILITY_DAMPING
+    )
     return CAPABILITY_MARGIN * tool_acceleration_limit(
         pseudo_inverse[:, :3], a_max, direction / norm
     )
