@@ -41,13 +41,17 @@ class SentCommand(NamedTuple):
     wanted ``D . T = F_t / fp`` along the path [m], which the on-board local loop applies
     along its own tangent from its own measurements (``p_cmd`` and ``rotation_cmd`` are
     then the ground's bookkeeping, not used by the arm). None: a plain pose command.
-    Echoed in telemetry, ``p_cmd``/``rotation_cmd`` are the arm's command in force.
+    ``orientation_release`` is the ground supervisor's
+    :class:`~predforce.control.supervisor.OrientationRelease` (0: none): the arm's QP aims at
+    the position alone (a relax with a joint at its limit). Echoed in telemetry,
+    ``p_cmd``/``rotation_cmd`` are the arm's command in force.
     """
 
     stamp_s: float
     p_cmd: np.ndarray
     rotation_cmd: np.ndarray
     along_m: float | None = None
+    orientation_release: int = 0
 
 
 class Telemetry(NamedTuple):

@@ -197,7 +197,11 @@ class GroundStation:
         self._rotation_sent = turn_toward(
             self._rotation_sent, self._target.rotation_target, self.max_turn_rad
         )
-        sent = SentCommand(t_s, self._p_sent, self._rotation_sent, along_m)
+        # The ground supervisor's release of the grasp orientation (a relax with a joint at
+        # its limit): the arm's QP aims at the position alone.
+        commander = self.commander
+        release = 0 if commander is None else int(commander.supervisor.orientation_release)
+        sent = SentCommand(t_s, self._p_sent, self._rotation_sent, along_m, release)
         self.history.append(sent)
         return GroundOutput(
             sent, self._target, view, refreshed, reading, stale, stale_hold, self._deflection

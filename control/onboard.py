@@ -13,7 +13,9 @@ Stages, in order (each written once, here):
    most the rate limit per cycle, so a lossy uplink cannot make it jump;
 5. **supervisor** (optional): force, torque, joint margin, QP outcome and the stop button
    are checked; RELAX goes to zero force, HOLD and STOP keep the command (rate-limited);
-6. **joint-velocity QP**: the joint velocities that move the tool toward the command.
+6. **joint-velocity QP**: the joint velocities that move the tool toward the command
+   (toward its position alone once the supervisor released the grasp orientation: a relax
+   with a joint at its limit, see :mod:`predforce.control.supervisor`).
 
 A user loop calls :meth:`OnboardLoop.step` with the joints and the sensor sample and
 applies the returned joint velocities. When a ground station computes the command, the
@@ -43,6 +45,7 @@ from predforce.control.shared import SharedLocalLoop
 from predforce.control.supervisor import (
     CAUSES,
     Action,
+    OrientationRelease,
     SafetySupervisor,
     SupervisorInput,
     reaction_target,
@@ -141,6 +144,7 @@ class OnboardLoop:
         shared: SharedLocalLoop | None = None,
     ) -> None:
         self.arm = arm
+        self._home_posture = arm.q_home
         self.shared = shared
         self.dt_s = dt_s
         self.max_step_m = rate.max_step_m(dt_s)
@@ -185,6 +189,8 @@ class OnboardLoop:
         self._supervised: tuple[int, str] = (0, "")  # last action and its trigger, sent down
         self.arm.reset_motion()  # the arm starts at rest
         self._arm_follows = True  # the arm's command is the on-board source's (no action)
+        self.arm.q_home = self._home_posture  # a stop of the last run held another
+        self._posture_held: np.ndarray | None = None
         # The command in force (echoed in telemetry): its stamp, position and orientation.
         self._command_in_force = SentCommand(-self.dt_s, p_tool.copy(), rotation_tool.copy())
         self.guard.anchor(-self.dt_s, point)
@@ -305,7 +311,21 @@ class OnboardLoop:
             self._command_in_force = SentCommand(
                 command.stamp_s, self._p_arm.copy(), self._rotation_arm.copy(), shared_along
             )
-        result = self.arm.step(q, self._p_arm, self._rotation_arm, self.dt_s)
+        release = self._orientation_release(command)
+        if release:
+            # Position alone: the arm's whole redundancy goes to zero force, and the command
+            # orientation is the tool's own. The stop that ends such a relax holds the
+            # joints where it began (the posture's target): else the posture, free of the
+            # orientation, turns the tool toward home's and twists the object (measured:
+            # to the 25 N m torque limit within 1 s).
+            if release == OrientationRelease.STOP and self._posture_held is None:
+                self._posture_held = q.copy()
+                self.arm.q_home = self._posture_held
+            result = self.arm.step(q, self._p_arm, None, self.dt_s)
+            self._rotation_arm = self.arm.configuration.tool_rotation.copy()
+            self._arm_follows = False
+        else:
+            result = self.arm.step(q, self._p_arm, self._rotation_arm, self.dt_s)
         self._qp_ok = result.success
         if not result.success:
             self.qp_failures += 1
@@ -324,6 +344,15 @@ class OnboardLoop:
             result.success,
             stale_hold,
         )
+
+    def _orientation_release(self, command: SentCommand | None) -> OrientationRelease:
+        """The release of the grasp orientation this cycle (a relax with a joint at its
+        limit): the on-board supervisor's, else the one the ground's command carries."""
+        if self.supervisor is not None:
+            return self.supervisor.orientation_release
+        if command is not None and command.orientation_release:
+            return OrientationRelease(command.orientation_release)
+        return OrientationRelease.NONE
 
     def step(
         self, t_s: float, q: np.ndarray, sample: SensorSample, emergency_stop: bool = False
@@ -432,6 +461,8 @@ def predictive_force_loop(
         guard,
         PointFilter(dt_s, noise_m),
         generator=generator,
-        supervisor=None if limits is None else SafetySupervisor(limits, robot.q_min, robot.q_max),
+        supervisor=None
+        if limits is None
+        else SafetySupervisor(limits, robot.q_min, robot.q_max, releases_orientation=True),
         initial_tangent=tangent,
     )

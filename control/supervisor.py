@@ -15,12 +15,28 @@ estimate_invalid    automation in use and the tangent invalid for longer   HOLD
                     than ``estimate_timeout_s``
 stale_measurement   no new Pt received for longer than ``stale_timeout_s`` HOLD
 emergency_stop      the stop button                                        STOP
+relax_blocked       a relax that had to release the grasp orientation      STOP
+                    (below) is over: taking the orientation back would
+                    load the object again
 =================== ====================================================== ==========
 
 - **RELAX**: the target becomes the measured Pt (zero force) and the measured grasp
   orientation (zero torque), reached under the command rate limit; the switch is handed
   to MANUAL. It ends when ``|F|`` and ``|tau|`` are below ``release_ratio`` times their
   limits.
+  Where a joint is at or past its limit (one recovering from a start outside, the only
+  way a joint is inside its margin without a joint_margin STOP), the pose at Pt with the
+  grasp orientation may need that joint farther out: the other joints alone then cannot
+  reach it (measured on a Panda started with joint 4 past its lower limit: their Jacobian's
+  smallest singular value 0.0105 against 0.10 for all seven; the QP's recovery of the joint
+  had dragged the tool 10 mm off, 20 N) and the QP's compromise keeps the force up (22-25
+  N, 9 mm from Pt, for 0.02 rad of orientation), while Pt alone is reachable with the
+  orientation 0.07 rad off. A supervisor built with ``releases_orientation`` (next to the
+  arm, or on the ground sending it up with the command) then *releases the grasp
+  orientation* for the rest of the run (:attr:`SafetySupervisor.orientation_release`):
+  the QP aims at the position alone while the torque is below its limit, and the relax,
+  once over, ends in a STOP (``relax_blocked``) that holds the joints where it began
+  (the on-board loop applies both).
 - **HOLD**: the command stays where it is (no new motion) while the condition lasts.
 - **STOP**: a held command that stays held until the end of the run (a protective or
   emergency stop; a real system is reset by a person).
@@ -67,6 +83,17 @@ class Action(IntEnum):
     STOP = 3
 
 
+class OrientationRelease(IntEnum):
+    """What a supervisor that released the grasp orientation asks of the arm's QP (a relax
+    with a joint at its limit, see the module doc): nothing (NONE), the position alone with
+    the posture pulling home as usual (RELAX), or the position alone with the joints held
+    where the stop began (STOP). Sent up with a ground command (``SentCommand``)."""
+
+    NONE = 0
+    RELAX = 1
+    STOP = 2
+
+
 CAUSES = (
     "force_limit",
     "torque_limit",
@@ -75,6 +102,7 @@ CAUSES = (
     "estimate_invalid",
     "stale_measurement",
     "emergency_stop",
+    "relax_blocked",
 )
 """Trigger names; ``CAUSES.index(cause) + 1`` is the ``sup_event`` log column (0: none)."""
 
@@ -86,6 +114,7 @@ _REACTION = {
     "estimate_invalid": Action.HOLD,
     "stale_measurement": Action.HOLD,
     "emergency_stop": Action.STOP,
+    "relax_blocked": Action.STOP,
 }
 
 
@@ -186,10 +215,25 @@ class SafetySupervisor:
     Args:
         limits: the limits.
         q_min, q_max: joint limits of the arm.
+        releases_orientation: the caller can free the orientation of the arm's QP (next
+            to the arm, or through the command it sends up): a relax with a joint at its
+            limit then releases the grasp orientation and ends in a STOP (module doc).
     """
 
-    def __init__(self, limits: SupervisorLimits, q_min: np.ndarray, q_max: np.ndarray) -> None:
+    def __init__(
+        self,
+        limits: SupervisorLimits,
+        q_min: np.ndarray,
+        q_max: np.ndarray,
+        releases_orientation: bool = False,
+    ) -> None:
         self.limits = limits
+        self.releases_orientation = releases_orientation
+        self.orientation_released = False
+        """The grasp orientation is released for the rest of the run: the QP aims at the
+        position alone while the torque is below its limit (a relax with a joint at its
+        limit; ``releases_orientation`` only)."""
+        self._torque_n_m = 0.0  # |tau| at the last check
         self.q_min = np.asarray(q_min, dtype=float)
         self.q_max = np.asarray(q_max, dtype=float)
         self.events: list[Event] = []
@@ -205,6 +249,17 @@ class SafetySupervisor:
         margin_rad = limits.joint_margin_rad
         self._inner_min = (self.q_min + margin_rad).tolist()
         self._inner_max = (self.q_max - margin_rad).tolist()
+
+    @property
+    def orientation_release(self) -> OrientationRelease:
+        """The release the arm's QP should apply this cycle (after :meth:`check`): none
+        while the torque is at or above its limit, or not finite (the relax then aims at
+        the orientation again)."""
+        if not (self.orientation_released and self._torque_n_m < self.limits.torque_limit_n_m):
+            return OrientationRelease.NONE
+        if self.action == Action.STOP:
+            return OrientationRelease.STOP
+        return OrientationRelease.RELAX
 
     def measurement_fresh(self, t_s: float, t_meas_s: float) -> bool:
         """Whether a Pt stamped ``t_meas_s`` seen at ``t_s`` keeps the stream fresh: it is
@@ -243,7 +298,7 @@ class SafetySupervisor:
         fx, fy, fz = inp.force_n.tolist()  # plain floats: cheaper than numpy on 3 numbers
         tx, ty, tz = inp.torque_n_m.tolist()
         force = math.sqrt(fx * fx + fy * fy + fz * fz)
-        torque = math.sqrt(tx * tx + ty * ty + tz * tz)
+        torque = self._torque_n_m = math.sqrt(tx * tx + ty * ty + tz * tz)
         if force > lim.force_limit_n:
             found["force_limit"] = f"|F| = {force:.1f} N > {lim.force_limit_n:g} N"
         elif not force <= lim.force_limit_n:  # NaN: a sensor that cannot be trusted
@@ -295,12 +350,24 @@ class SafetySupervisor:
                 self._relaxing = True
         if self._relaxing:
             lim = self.limits
+            if self.releases_orientation and self._any_recovering:
+                self.orientation_released = True  # a joint at its limit: see the module doc
             force = float(np.linalg.norm(inp.force_n))
             torque = float(np.linalg.norm(inp.torque_n_m))
             self._relaxing = not (  # a NaN reading keeps it relaxing
                 force <= lim.release_ratio * lim.force_limit_n
                 and torque <= lim.release_ratio * lim.torque_limit_n_m
             )
+            if not self._relaxing and self.orientation_released and self._stopped is None:
+                stop = Event(
+                    inp.t_s,
+                    "relax_blocked",
+                    Action.STOP,
+                    "relaxed with a joint at its limit, the grasp orientation released",
+                )
+                new.append(stop)
+                self.events.append(stop)
+                self._stopped = stop.cause
         if self._stopped is not None:
             self.action = Action.STOP
         elif self._relaxing:

@@ -310,7 +310,7 @@ def build_hybrid_commander(
     return HybridCommander(
         CommandSwitch(params, scenario.target_force_n, scenario.dt_s),
         generator,
-        SafetySupervisor(limits, robot.q_min, robot.q_max),
+        SafetySupervisor(limits, robot.q_min, robot.q_max, releases_orientation=True),
         scenario.stiffness_n_per_m,
         q0.copy(),
         notify=getattr(source, "observe_switch", None),
@@ -327,7 +327,12 @@ def build_onboard(scenario: Scenario, setup: RunSetup) -> OnboardLoop:
         else None
     )
     supervisor = (
-        SafetySupervisor(supervisor_limits_of(scenario), setup.robot.q_min, setup.robot.q_max)
+        SafetySupervisor(
+            supervisor_limits_of(scenario),
+            setup.robot.q_min,
+            setup.robot.q_max,
+            releases_orientation=True,  # next to the arm's QP
+        )
         if scenario.supervised and scenario.mode in ("auto", "manual")
         else None
     )
