@@ -292,6 +292,40 @@ def test_rows_against_a_body_carried_by_the_tool_match_finite_differences(seed: 
     np.testing.assert_allclose(-G[used][smooth] @ v, rates[0][rows[used]][smooth], atol=2e-5)
 
 
+@pytest.mark.parametrize("carried", [True, False])
+def test_a_start_inside_a_carried_body_keeps_its_rows_no_closer(carried: bool) -> None:
+    """A box through link 5 at the start: carried by the tool (the grasped structure's
+    box, the controller's own conservative model) every pair keeps its row, the one inside
+    "no closer" (h = 0); fixed in the world (a drawn scene that cannot be right) none has
+    one. (Without the carried rows, a Panda whose link2 started inside the truss's box, 3.7
+    mm from the true members, went 2.5 mm into them: the fuzz's per-pair clearance.)"""
+    q = PANDA.q_home
+    data = PANDA.model.createData()
+    pin.computeJointJacobians(PANDA.model, data, q)
+    link5 = int(PANDA.model.getJointId("panda_joint5"))
+    tool_joint = int(PANDA.model.frames[PANDA.tool_frame_id].parentJoint)
+    centre = data.oMi[link5].translation
+    if carried:
+        placement = data.oMi[tool_joint].inverse() * pin.SE3(np.eye(3), centre)
+        box = Obstacle("box", coal.Box(0.05, 0.05, 0.05), placement, tool_joint)
+    else:
+        box = box_obstacle("box", centre, np.full(3, 0.05), np.eye(3))
+    constraint = CollisionConstraint(PANDA, [box], self_collision=False, influence_distance_m=1.0)
+    _, h = constraint.rows(data)
+    distances = constraint.scene.distances_m
+    assert (distances < 0.0).any()  # the box cuts the arm at the start
+    k = constraint.row_count
+    if carried:
+        inside = distances[constraint.rows_pairs[:k]] < 0.0
+        assert k > 0 and inside.any()
+        assert (h[:k][inside] == 0.0).all()  # no closer: never deeper
+    else:
+        assert k == 0
+    report = constraint.observe(np.zeros(PANDA.nv)) or ""
+    assert report.startswith("collision: the arm starts inside")
+    assert ("no rows against box" in report) != carried
+
+
 def test_the_controller_knows_the_grasped_truss_less_its_handle_riding_on_the_tool() -> None:
     """The box the controller gets holds every designed member but the handle, at the start
     grasp, and moves with the tool (it is on the tool's joint, not the world)."""

@@ -24,10 +24,14 @@ avoidance"): ``d_i = 0.04 m``, ``d_s = 0.005 m``, ``xi = 1 m/s``. A gentler damp
 from it: the force fell 0.40 N a cycle instead of the rate limit's 0.5); a stiffer one
 (0.03 m, 1 m/s) lets a 1 m/s approach overshoot the 5 mm margin to 1.2 mm.
 
-A body the arm is already inside at the first cycle is drawn through the arm: none of its
-pairs gets a row that run (rows against a scene that cannot be right would freeze the
-task), and an event says so; a self pair inside at the start gets rows once it is out
-past ``d_s``.
+A fixed body the arm is already inside at the first cycle is drawn through the arm: none
+of its pairs gets a row that run (rows against a scene that cannot be right would freeze
+the task), and an event says so; a self pair inside at the start gets rows once it is out
+past ``d_s``. A body the arm carries (the grasped structure, a box around what the tool
+holds) is the controller's own conservative model: a pair inside it at the start keeps its
+row, "no closer" (``h = 0``), so the link never goes deeper (measured: a Panda whose link2
+started 13 mm inside the box, 3.7 mm from the true members, went 2.5 mm into them without
+the truss's rows).
 """
 
 from __future__ import annotations
@@ -124,6 +128,9 @@ class CollisionConstraint:
         self._free_cycles = 0
         self._inside = np.zeros(self.scene.count, dtype=bool)
         self._untrusted = np.zeros(self.scene.count, dtype=bool)
+        carried = [k for k, obstacle in enumerate(self.scene.obstacles) if obstacle.joint != 0]
+        self._carried_pairs = np.isin(self.scene.pair_obstacles, carried)
+        """The pairs against a body the arm carries (the grasped structure)."""
         self._first, self._report_inside, self._any_inside = True, False, False
 
     def rows(self, data: pin.Data, reach_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -188,16 +195,19 @@ class CollisionConstraint:
         return G, h
 
     def _start_inside(self, distances: np.ndarray) -> None:
-        """Mark the pairs inside at the first cycle. An obstacle the arm starts inside is
-        drawn through the arm: none of its pairs gets a row this run (it cannot be
-        trusted); a self pair inside gets rows again once it is clear."""
+        """Mark the pairs inside at the first cycle. A fixed obstacle the arm starts inside
+        is drawn through the arm: none of its pairs gets a row this run (it cannot be
+        trusted); a self pair inside gets rows again once it is clear; a pair inside a
+        carried body keeps its row ("no closer")."""
         self._first = False
-        self._inside = distances < 0.0
         obstacle_pairs = self.scene.pair_obstacles
+        carried = self._carried_pairs
+        self._inside = (distances < 0.0) & ~carried
         untrusted = np.unique(obstacle_pairs[self._inside & (obstacle_pairs >= 0)])
         self._untrusted = np.isin(obstacle_pairs, untrusted) & (obstacle_pairs >= 0)
         self._inside |= self._untrusted
-        self._report_inside = self._any_inside = bool(self._inside.any())
+        self._any_inside = bool(self._inside.any())
+        self._report_inside = bool((distances < 0.0).any())
 
     def binding(self, v: np.ndarray) -> int:
         """The pair whose row holds ``v`` at its limit (the nearest such), or -1."""
