@@ -1,10 +1,19 @@
 """Whole-loop property-based fuzzing: random paths, parameters, delays, switches and faults.
 
 Every generated scenario is run in closed loop and its log checked against every invariant
-of :mod:`predforce.invariants` (no NaN, joint position and speed limits, command step
-within the rate limit, force above the supervisor's limit no longer than its reaction,
-one row per cycle). A scenario the validation rejects (a random path out of reach, a
-spline with a kink) must be rejected with a ConfigError, and is counted, not run.
+of :mod:`predforce.invariants` (no NaN, joint position, speed and acceleration limits,
+clearance never below zero, command step within the rate limit, force above the
+supervisor's limit no longer than its reaction, one row per cycle). A scenario the
+validation rejects (a random path out of reach, a spline with a kink) must be rejected
+with a ConfigError, and is counted, not run.
+
+The scene drawn for a random path is a guess (worlds/satellite.py), and a faulty start (a
+joint held past its limit, a singular pose) may put the arm inside it or inside itself
+from the first cycle: on such a run the clearance is judged pair by pair. A body of the
+world's scene that the arm starts inside (the bus, a fixed body, a truss member) is left
+out: drawn through the arm, it cannot be right (the controller has no rows against a fixed
+body it starts inside either); every other pair clear at the start must stay clear (the
+arm's own pairs and the other bodies).
 
 ``pytest -m slow tests/test_fuzz.py -s`` runs 1,300 scenarios (at least 1,000 of them in
 closed loop, the rest rejected at validation) and prints the tally; the default run checks
@@ -24,10 +33,11 @@ from hypothesis import strategies as st
 
 from predforce.build import build_clearance, setup_run
 from predforce.errors import ConfigError
-from predforce.invariants import check_invariants
+from predforce.invariants import CLEARANCE_TOLERANCE_M, Violation, check_invariants
 from predforce.robots.arm import load_robot
 from predforce.scenario import scenario_from_dict
-from predforce.simulation import simulate
+from predforce.simulation import RunResult, simulate
+from predforce.worlds.clearance import ClearanceMonitor
 
 ROBOTS = ("panda", "ur5", "ur10", "xarm7")
 TALLY: Counter[str] = Counter()
@@ -137,14 +147,34 @@ def scenarios(draw: st.DrawFn) -> dict:
     return data
 
 
+def _first_pair_into_contact(monitor: ClearanceMonitor, result: RunResult) -> int | None:
+    """The first logged cycle at which a judged pair (clear at the start, not against a
+    body the arm starts inside) is closer than zero (less the clearance invariant's
+    tolerance), recomputed from the logged joints and arc length; None when none is."""
+    joints, arc_m = result.log.table.joints, result.log.table["s"]
+    bodies = monitor.scene.pair_obstacles  # -1: the arm's own pair
+    judged: np.ndarray | None = None
+    for cycle, (q, s_m) in enumerate(zip(joints, arc_m, strict=True)):
+        monitor.clearance(q, float(s_m))
+        distances_m = monitor.scene.distances_m
+        if judged is None:
+            inside = distances_m < 0.0
+            drawn_through = np.isin(bodies, bodies[inside & (bodies >= 0)]) & (bodies >= 0)
+            judged = ~inside & ~drawn_through
+        elif np.any(distances_m[judged] < -CLEARANCE_TOLERANCE_M):
+            return cycle
+    return None
+
+
 def _run_and_check(data: dict) -> None:
     try:
         scenario = scenario_from_dict(data)
         setup = setup_run(scenario)
         # The scene drawn for a random path is a guess (worlds/satellite.py): one through the
-        # arm's start is not the controller's cut, and clearance is not judged on that run
-        # (the built-ins' scenes start clear: tests/test_start_clearance.py).
-        drawn_through = build_clearance(scenario, setup).clearance(setup.q_start, 0.0)[0] < 0.0
+        # arm's start is not the controller's cut (the built-ins' scenes start clear:
+        # tests/test_start_clearance.py); the clearance is then judged pair by pair.
+        monitor = build_clearance(scenario, setup)
+        start_inside = monitor.clearance(setup.q_start, 0.0)[0] < 0.0
         result = simulate(scenario)
     except ConfigError as error:
         # Validation, not a crash: out of reach, a kink, an unreachable faulty start.
@@ -152,9 +182,16 @@ def _run_and_check(data: dict) -> None:
         TALLY["rejected at validation"] += 1
         return
     violations = check_invariants(result)
-    if drawn_through:
+    if start_inside:
         violations = [v for v in violations if v.invariant != "clearance"]
-        TALLY["clearance not judged (scene through the start)"] += 1
+        cycle = _first_pair_into_contact(monitor, result)
+        if cycle is not None:
+            violations.append(Violation("clearance", cycle, "a pair clear at the start cuts in"))
+        TALLY["clearance judged pair by pair (start inside the scene)"] += 1
+    else:
+        TALLY["clearance judged from the log"] += 1
+    if np.isfinite(result.robot.a_max).all() and len(result.log) >= 3:
+        TALLY["joint accelerations judged"] += 1
     TALLY["runs"] += 1
     TALLY["cycles checked"] += len(result.log)
     TALLY["invariant violations"] += len(violations)
@@ -184,10 +221,14 @@ def test_thousand_random_closed_loop_runs_keep_every_invariant(data: dict) -> No
 
 @pytest.mark.slow
 def test_the_thousand_were_runs_not_rejections() -> None:
-    """About 12 % of random scenarios are rejected at validation: 1,300 give >= 1,000 runs."""
+    """About 12 % of random scenarios are rejected at validation: 1,300 give >= 1,000 runs,
+    each with its joint accelerations and its clearance judged."""
     if TALLY["runs"] == 0:
         pytest.skip("run with the test above")
     assert TALLY["runs"] >= 1000
+    assert TALLY["joint accelerations judged"] == TALLY["runs"]
+    judged = TALLY["clearance judged from the log"]
+    assert judged + TALLY["clearance judged pair by pair (start inside the scene)"] == TALLY["runs"]
 
 
 @pytest.fixture(scope="module", autouse=True)
