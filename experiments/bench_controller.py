@@ -75,6 +75,7 @@ import platform
 import subprocess
 import sys
 import time
+import types
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -133,8 +134,9 @@ VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("whole-arm", {}),
     ("box", {"collision_avoidance": False}),
 )
-# The ArmController methods that shape the command for the acceleration limits (the
-# pseudo-inverses are timed apart).
+# The ArmController methods that shaped the command for the acceleration limits in Python
+# before the compiled build (timed when a --baseline version has them; the pseudo-inverses
+# apart).
 SHAPING_METHODS = (
     "_approach_within_braking",
     "_brake_before_limits",
@@ -151,7 +153,8 @@ BREAKDOWN_LABELS = {
     "distances": "collision distances (capsule placements + coal distances)",
     "rows": "collision rows (nearest pairs, witness points, G and h)",
     "pseudo_inverse": "pseudo-inverses (null space, capability)",
-    "shaping": "acceleration and lag shaping (twist, braking bounds, narrowing, row braking)",
+    "shaping": "Python acceleration and lag shaping (twist, braking bounds, narrowing, rows)",
+    "compiled": "compiled QP build (pseudo-inverses, twist, H, c, box; row braking)",
     "build": "rest of the QP build (H, c, bounds, checks)",
     "solve": "QP solve (daqp + clip)",
     "integrate": "pin.integrate",
@@ -267,6 +270,15 @@ class LoopRun:
     parts_ns: dict[str, np.ndarray] = field(default_factory=dict)
 
 
+def _kernels_module() -> Any:
+    """predforce's compiled cycle module, or a stand-in without its functions for a
+    version that has none (``--baseline`` of older code)."""
+    try:
+        return importlib.import_module("predforce.control.qp.kernels")
+    except ImportError:
+        return types.SimpleNamespace()
+
+
 def run_closed_loop(
     scenario: Scenario, label: str, cycles: int, record: bool = False, breakdown: bool = False
 ) -> LoopRun:
@@ -293,6 +305,8 @@ def run_closed_loop(
     assert generator is not None
     controller = onboard.arm
     watches: dict[str, _Stopwatch] = {}
+    restore: list[tuple[str, Any]] = []
+    kernels = _kernels_module()
     if breakdown:
         # Instance-level wrappers (the classes are untouched); each adds ~0.2 us.
         wrapped: list[tuple[str, Any, str]] = [
@@ -304,6 +318,8 @@ def run_closed_loop(
             ("pseudo_inverse", controller, "_pseudo_inverse"),
             ("pseudo_inverses", controller, "_pseudo_inverses"),
             *((name, controller, name) for name in SHAPING_METHODS),
+            ("compiled_build", kernels, "build_cycle"),
+            ("compiled_rows", kernels, "brake_before_contact"),
             ("solve", controller.solver, "solve_finite"),
             ("arm_step", controller, "step"),
         ]
@@ -316,6 +332,8 @@ def run_closed_loop(
             watches[name] = _Stopwatch(getattr(owner, attribute, _nothing))
             if hasattr(owner, attribute):  # an older version may lack a part
                 setattr(owner, attribute, watches[name])
+                if owner is kernels:  # a module: put the function back after the run
+                    restore.append((attribute, watches[name].function))
     parts: dict[str, list[int]] = {name: [] for name in BREAKDOWN_LABELS} if breakdown else {}
     cycle_ns = np.empty(cycles, dtype=np.int64)
     targets: list[tuple[np.ndarray, np.ndarray]] = []
@@ -340,6 +358,7 @@ def run_closed_loop(
             took = {name: watch.take() for name, watch in watches.items()}
             orientation_ns = took["orientation_update"] + took["orientation_predict"]
             shaping_ns = sum(took[name] for name in SHAPING_METHODS)
+            compiled_ns = took["compiled_build"] + took["compiled_rows"]
             distances_ns = took.get("distances", 0)
             rows_ns = took.get("rows", 0) - distances_ns
             arm_ns = took["arm_step"]
@@ -352,12 +371,14 @@ def run_closed_loop(
             pseudo_inverse_ns = took["pseudo_inverse"] + took["pseudo_inverses"]
             parts["pseudo_inverse"].append(pseudo_inverse_ns)
             parts["shaping"].append(shaping_ns)
+            parts["compiled"].append(compiled_ns)
             parts["build"].append(
                 arm_ns
                 - took["kinematics"]
                 - took.get("rows", 0)
                 - pseudo_inverse_ns
                 - shaping_ns
+                - compiled_ns
                 - took["solve"]
             )
             parts["solve"].append(took["solve"])
@@ -370,6 +391,8 @@ def run_closed_loop(
             tool_positions[k] = world.p_tool
             q_log[k] = q_next
         world.advance(dt_s)
+    for attribute, function in restore:
+        setattr(kernels, attribute, function)
     return LoopRun(
         cycle_ns=cycle_ns,
         qp_failures=qp_failures,

@@ -20,7 +20,7 @@ from predforce.control.qp import (
     make_solver,
     solve_ik,
 )
-from predforce.control.qp.controller import CAPABILITY_DAMPING
+from predforce.control.qp.kernels import CAPABILITY_DAMPING, damped_pseudo_inverse
 from predforce.errors import ConfigError, UnreachableError
 from predforce.robots.arm import load_robot
 
@@ -314,13 +314,16 @@ def test_a_missing_solver_package_names_what_to_install(
 
 
 def test_the_two_pseudo_inverses_are_the_damped_formula() -> None:
-    # Both come from one Gram matrix through LAPACK's LU directly (the hot path's form).
+    # The compiled Cholesky solve of the damped Gram matrix, near and far from a singularity.
     robot = load_robot("panda")
-    controller = ArmController(robot)
-    J = controller.configuration.tool_jacobian
-    for task in (J, J[:3]):
-        rows = task.shape[0]
-        null_space, capability = controller._pseudo_inverses(task)
-        for got, mu in ((null_space, 1e-6), (capability, CAPABILITY_DAMPING)):
-            expected = task.T @ np.linalg.inv(task @ task.T + mu * np.eye(rows))
-            np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12)
+    configuration = Configuration(robot)
+    for q in (robot.q_home, robot.with_dof(robot.q_home, 3, -0.08)):  # elbow almost straight
+        configuration.update(q)
+        J = configuration.tool_jacobian
+        for rows in (6, 3):
+            task = J[:rows]
+            for mu in (1e-6, CAPABILITY_DAMPING):
+                got = np.full((robot.nv, 6), np.nan)
+                damped_pseudo_inverse(J, rows, mu, got)
+                expected = task.T @ np.linalg.inv(task @ task.T + mu * np.eye(rows))
+                np.testing.assert_allclose(got[:, :rows], expected, rtol=1e-8, atol=1e-10)

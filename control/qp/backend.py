@@ -10,7 +10,6 @@ tolerance-level violations).
 from __future__ import annotations
 
 import math
-import operator
 from abc import ABC, abstractmethod
 from typing import NamedTuple
 
@@ -45,6 +44,10 @@ class QPSolver(ABC):
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n <= 0:
             raise ConfigError("nv", n, "must be a positive integer")
         self.n = int(n)
+        # numba (and the scipy it loads) come with the first solver, not with the import
+        from predforce.control.qp import kernels
+
+        self._kernels = kernels
 
     def solve(self, problem: QPProblem) -> QPResult:
         """Solve ``problem``; never raises for a bad problem (see module docstring)."""
@@ -66,20 +69,24 @@ class QPSolver(ABC):
         """
         lower = problem.lower
         upper = problem.upper
-        if lower.ndim == 1 and lower.shape == upper.shape:  # (n,) each: compared in floats,
-            ordered = all(map(operator.le, lower.tolist(), upper.tolist()))  # ~1 us less
-        else:
-            ordered = bool((lower <= upper).all())
+        compiled = _is_float_vector(lower, self.n) and _is_float_vector(upper, self.n)
+        ordered = self._kernels.box_is_ordered(lower, upper) if compiled else (lower <= upper).all()
         if not ordered:  # (NaN fails both ways)
             return self._failure(problem, "infeasible")
         try:
             v, status, success = self._solve(problem)
         except Exception as exc:  # back-end errors become a failed result, by contract
             return self._failure(problem, f"error: {type(exc).__name__}: {exc}")
-        if not success or v is None or not math.isfinite(v.sum()):
+        if not success or v is None:
             return self._failure(problem, status)
-        np.maximum(v, lower, out=v)
-        np.minimum(v, upper, out=v)
+        if compiled and _is_float_vector(v, self.n):
+            finite = self._kernels.clip_into_box(v, lower, upper)
+        else:
+            finite = math.isfinite(v.sum())
+            if finite:
+                v = np.minimum(np.maximum(v, lower), upper)
+        if not finite:
+            return self._failure(problem, status)
         return QPResult(v, status, True, problem)
 
     def _failure(self, problem: QPProblem, status: str) -> QPResult:
@@ -88,3 +95,8 @@ class QPSolver(ABC):
     @abstractmethod
     def _solve(self, problem: QPProblem) -> tuple[np.ndarray | None, str, bool]:
         """Back-end call on a valid, feasible problem -> (v, status, success)."""
+
+
+def _is_float_vector(value: np.ndarray, n: int) -> bool:
+    """Whether ``value`` is a float64 (n,) array (what the compiled checks take)."""
+    return isinstance(value, np.ndarray) and value.dtype == np.float64 and value.shape == (n,)

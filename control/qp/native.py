@@ -181,6 +181,7 @@ class DaqpSolver(QPSolver):
 
         self._daqp = daqp
         self._no_rows = np.zeros((0, self.n))
+        self._no_right_sides = np.zeros(0)
         self._buffers: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def _buffers_for(self, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -193,15 +194,20 @@ class DaqpSolver(QPSolver):
         return buffers
 
     def _solve(self, problem: QPProblem) -> tuple[np.ndarray | None, str, bool]:
-        n, m = self.n, problem.m
-        upper, lower, sense = self._buffers_for(m)
-        np.minimum(problem.upper, 1e30, out=upper[:n])
-        np.maximum(problem.lower, -1e30, out=lower[:n])
-        A = self._no_rows
+        upper, lower, sense = self._buffers_for(problem.m)
         if problem.G is not None and problem.h is not None:
-            upper[n:] = problem.h
             A = np.ascontiguousarray(problem.G, dtype=np.float64)
-        sense[:] = 0
+            h = np.asarray(problem.h, dtype=np.float64)
+        else:
+            A, h = self._no_rows, self._no_right_sides
+        self._kernels.daqp_bounds(
+            np.asarray(problem.lower, np.float64),
+            np.asarray(problem.upper, np.float64),
+            h,
+            lower,
+            upper,
+            sense,
+        )
         x, _fval, exitflag, _info = self._daqp.solve(problem.H, problem.c, A, upper, lower, sense)
         success = exitflag >= 1
         status = "solved" if success else f"daqp exitflag {exitflag}"
