@@ -10,10 +10,10 @@ with a ConfigError, and is counted, not run.
 The scene drawn for a random path is a guess (worlds/satellite.py), and a faulty start (a
 joint held past its limit, a singular pose) may put the arm inside it or inside itself
 from the first cycle: on such a run the clearance is judged pair by pair. A body of the
-world's scene that the arm starts inside (the bus, a fixed body, a truss member) is left
-out: drawn through the arm, it cannot be right (the controller has no rows against a fixed
-body it starts inside either); every other pair clear at the start must stay clear (the
-arm's own pairs and the other bodies).
+world's scene that the arm starts inside (the bus, a fixed body, the truss: any of its
+members) is left out: drawn through the arm, it cannot be right (the controller has no
+rows against a fixed body it starts inside either); every other pair clear at the start
+must stay clear (the arm's own pairs and the other bodies).
 
 ``pytest -m slow tests/test_fuzz.py -s`` runs 1,300 scenarios (at least 1,000 of them in
 closed loop, the rest rejected at validation) and prints the tally; the default run checks
@@ -152,7 +152,12 @@ def _first_pair_into_contact(monitor: ClearanceMonitor, result: RunResult) -> in
     body the arm starts inside) is closer than zero (less the clearance invariant's
     tolerance), recomputed from the logged joints and arc length; None when none is."""
     joints, arc_m = result.log.table.joints, result.log.table["s"]
-    bodies = monitor.scene.pair_obstacles  # -1: the arm's own pair
+    # The body of each pair (-1: the arm's own pair); the truss's members are one body.
+    names = [obstacle.name for obstacle in monitor.scene.obstacles]
+    first_member = next((k for k, name in enumerate(names) if name.startswith("truss")), -1)
+    bodies = monitor.scene.pair_obstacles.copy()
+    if first_member >= 0:
+        bodies[bodies >= first_member] = first_member
     judged: np.ndarray | None = None
     for cycle, (q, s_m) in enumerate(zip(joints, arc_m, strict=True)):
         monitor.clearance(q, float(s_m))
