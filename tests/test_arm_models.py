@@ -486,15 +486,17 @@ def _closed_loop(name: str, collision_avoidance: bool = False) -> dict[str, Any]
 def test_a_start_inside_the_drawn_scene_is_reported_and_the_arm_held() -> None:
     """ur3_limited (no gripper) on the hinge moved to its home starts with its wrist 47 mm
     inside the box the controller knows around the grasped panel (the scene is a guess for
-    a moved path): reported, no rows against that body, and the self rows hold the arm
-    (base_link-wrist_1_link) rather than let it cut into itself."""
+    a moved path): reported, and the box's rows (the grasped structure's, kept "no closer"
+    for a pair inside at the start) hold the wrist where it started rather than let it go
+    deeper. (Before, with no rows against that box, the self rows held the arm at
+    base_link-wrist_1_link instead.)"""
     metrics = _closed_loop("ur3_limited", collision_avoidance=True)
-    assert any(
-        "the arm starts inside (wrist_2_link-truss" in e and "no rows against truss" in e
-        for e in metrics["events"]
-    )
-    holds = [e for e in metrics["events"] if "collision hold: base_link-wrist_1_link" in e]
+    assert any("the arm starts inside (wrist_2_link-truss -47 mm" in e for e in metrics["events"])
+    assert not any("no rows against truss" in e for e in metrics["events"])
+    holds = [e for e in metrics["events"] if "collision hold: wrist_2_link-truss" in e]
     assert holds and metrics["collision_hold_cycles"] > 10_000  # held, not cut
+    # Measured: -46.7 mm at the deepest, the start's -47.4 mm: never deeper.
+    assert metrics["min_clearance_m"] > -0.0475
     assert not metrics["completed"]
 
 
