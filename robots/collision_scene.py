@@ -9,7 +9,9 @@ capsules from the joint placements of a ``pin.Data`` that forward kinematics has
 and computes every pair's signed distance with coal (negative: penetration depth).
 
 Both the controller (the velocity-damper rows) and the simulated world (the logged
-clearance) use it; the world also moves obstacles (the truss members) every cycle.
+clearance) use it. The world's truss members move every cycle: they ride on a joint of
+their own that the world adds to a copy of the arm's model (``model``), so one joint
+placement moves them all and pinocchio places them in C++ (:mod:`predforce.worlds.clearance`).
 """
 
 from __future__ import annotations
@@ -35,6 +37,9 @@ class CollisionScene:
         fixed_links: also pair capsules on the universe (the base) with obstacles; no
             joint moves them, so a controller leaves them out, a clearance check keeps them.
         arm: the arm's collision model (default :func:`arm_collision_model`).
+        model: the kinematic model whose joints carry the bodies (default the arm's): the
+            arm's model, extended with joints of its own that carry moving obstacles; the
+            ``data`` given to :meth:`update` and :meth:`clearance` is of this model.
     """
 
     def __init__(
@@ -46,8 +51,10 @@ class CollisionScene:
         exempt: Mapping[int, Collection[int]] | None = None,
         fixed_links: bool = False,
         arm: ArmCollisionModel | None = None,
+        model: pin.Model | None = None,
     ) -> None:
         self.robot = robot
+        self.model = robot.model if model is None else model
         self.arm = arm if arm is not None else arm_collision_model(robot)
         self.obstacles = tuple(obstacles)
         geometry = self.arm.copy()
@@ -110,9 +117,7 @@ class CollisionScene:
         ``data`` must hold forward kinematics of the arm (``pin.forwardKinematics`` or
         ``pin.computeJointJacobians``) at the configuration of interest.
         """
-        pin.updateGeometryPlacements(
-            self.robot.model, data, self.geometry_model, self.geometry_data
-        )
+        pin.updateGeometryPlacements(self.model, data, self.geometry_model, self.geometry_data)
         if self.pairs:
             pin.computeDistances(self.geometry_model, self.geometry_data)
             self.distances_m[:] = [result.min_distance for result in self._results]
@@ -140,9 +145,19 @@ class CollisionScene:
             normals[row, :3] = result.normal
 
     def clearance(self, data: pin.Data) -> tuple[float, int]:
-        """(smallest distance [m], its pair index); (inf, -1) without pairs."""
-        distances = self.update(data)
+        """(smallest distance [m], its pair index: the first of equals) at the joint
+        placements ``data.oMi``; (inf, -1) without pairs.
+
+        Reads the nearest pair's result only (pinocchio finds it while it computes them
+        all; reading every result costs 0.1 us a pair), so :attr:`distances_m` is not
+        refreshed. Pinocchio's search passes over NaN distances; when none is a number
+        (non-finite joints), the answer is NaN, from :meth:`update`."""
         if not self.pairs:
             return float("inf"), -1
+        pin.updateGeometryPlacements(self.model, data, self.geometry_model, self.geometry_data)
+        pair = pin.computeDistances(self.geometry_model, self.geometry_data)
+        if pair < len(self.pairs):  # none smaller than inf: NaN or inf everywhere
+            return self._results[pair].min_distance, pair
+        distances = self.update(data)
         pair = int(np.argmin(distances))
         return float(distances[pair]), pair

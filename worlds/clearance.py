@@ -80,6 +80,17 @@ def bus_obstacle(geometry: SatelliteGeometry) -> Obstacle:
     return box_obstacle("bus", geometry.bus_center, geometry.bus_size, geometry.bus_rotation)
 
 
+def _with_carrier(model: pin.Model) -> tuple[pin.Model, int]:
+    """A copy of ``model`` with one more joint, on the universe, and its index: the body
+    that carries the truss members. Its frame is written into ``data.oMi`` after forward
+    kinematics (pinocchio's own product with the joint's motion at ``q = 0`` is not
+    bit-exact), and pinocchio places every member in C++ at ``frame * member``, the
+    product a per-member update makes."""
+    extended = pin.Model(model)
+    joint = extended.addJoint(0, pin.JointModelRX(), pin.SE3.Identity(), "truss_motion")
+    return extended, joint
+
+
 class ClearanceMonitor:
     """The true clearance of the arm: bus, truss at ``s``, fixed bodies, itself.
 
@@ -98,31 +109,37 @@ class ClearanceMonitor:
         fixed_bodies: Sequence[Obstacle] = (),
     ) -> None:
         self.robot = robot
-        self._data = robot.model.createData()
         fixed = ([] if bus is None else [bus_obstacle(bus)]) + list(fixed_bodies)
         members = np.zeros((0, 2, 3)) if truss is None else _without_handle(truss)
-        self._truss = truss
-        self._members0 = [
-            capsule_obstacle(f"truss{i}", a, b, TRUSS_MEMBER_RADIUS_M)
-            for i, (a, b) in enumerate(members)
+        self._truss = truss if len(members) else None
+        model, self._carrier = robot.model, 0
+        if self._truss is not None:
+            model, self._carrier = _with_carrier(robot.model)
+        self._model = model
+        self._data = model.createData()
+        self._q = pin.neutral(model)  # the arm's joints, then the carrier's (held at 0)
+        self._carried_at: tuple[float, pin.SE3] | None = None  # (s, the truss's motion)
+        capsules = [capsule_obstacle("", a, b, TRUSS_MEMBER_RADIUS_M) for a, b in members]
+        carried = [
+            Obstacle(f"truss{i}", capsule.shape, capsule.placement, self._carrier)
+            for i, capsule in enumerate(capsules)
         ]
-        self._placements0 = [member.placement for member in self._members0]
-        self._first_member = len(fixed)
-        scene_obstacles = fixed + self._members0
+        scene_obstacles = fixed + carried
         arm = arm_collision_model(robot)
-        exempt = {self._first_member + i: arm.grasping for i in range(len(self._members0))}
+        exempt = {len(fixed) + i: arm.grasping for i in range(len(carried))}
         self.scene = CollisionScene(
-            robot, scene_obstacles, exempt=exempt, fixed_links=True, arm=arm
+            robot, scene_obstacles, exempt=exempt, fixed_links=True, arm=arm, model=model
         )
 
     def clearance(self, q: np.ndarray, s_m: float) -> tuple[float, str]:
         """(smallest signed distance [m], the pair's name) at joints ``q`` and arc length
         ``s_m``; (inf, "") when nothing is checked."""
-        if self._truss is not None and self._members0:
-            R, t = self._truss.path.rigid_transform(s_m)
-            motion = pin.SE3(R, t)
-            for i, placement in enumerate(self._placements0):
-                self.scene.move_obstacle(self._first_member + i, motion * placement)
-        pin.forwardKinematics(self.robot.model, self._data, q)
+        q_all = self._q
+        q_all[: q.shape[0]] = q
+        pin.forwardKinematics(self._model, self._data, q_all)
+        if self._truss is not None:
+            if self._carried_at is None or self._carried_at[0] != s_m:  # at rest: as it was
+                self._carried_at = (s_m, pin.SE3(*self._truss.path.rigid_transform(s_m)))
+            self._data.oMi[self._carrier] = self._carried_at[1]
         distance, pair = self.scene.clearance(self._data)
         return distance, ("" if pair < 0 else self.scene.pair_names[pair])

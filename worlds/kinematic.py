@@ -60,6 +60,7 @@ class KinematicWorld:
         self.force_n = np.zeros(3)
         self.torque_n_m = np.zeros(3)
         self.state: PlantState = plant.state
+        self._grasp_now = self.state.rotation @ grasp_rotation
         tool = self._tool()
         self.p_tool, self.rotation_tool = tool.translation.copy(), tool.rotation.copy()
         self.clearance = clearance
@@ -70,8 +71,9 @@ class KinematicWorld:
         self._update_clearance()
 
     def _tool(self) -> pin.SE3:
-        pin.framesForwardKinematics(self.robot.model, self._data, self.q)
-        return self._data.oMf[self.robot.tool_frame_id]
+        """The tool's placement at ``q`` (the tool frame alone: the other frames unused)."""
+        pin.forwardKinematics(self.robot.model, self._data, self.q)
+        return pin.updateFramePlacement(self.robot.model, self._data, self.robot.tool_frame_id)
 
     @property
     def q_drawn(self) -> np.ndarray:
@@ -85,11 +87,13 @@ class KinematicWorld:
     def measure(self, t_s: float) -> SensorSample:
         """The sensors' sample at ``t_s`` (Pt through the sensor model)."""
         self.state = state = self.plant.state
+        # The grasp orientation now: sensed here, and the grasp spring's rest in step().
+        self._grasp_now = state.rotation @ self.grasp_rotation
         t_meas_s, p_raw = self.sensor.read(t_s, state.point)
         return SensorSample(
             t_meas_s,
             p_raw,
-            state.rotation @ self.grasp_rotation,
+            self._grasp_now,
             self.force_n,
             self.torque_n_m,
             state.latched,
@@ -104,9 +108,7 @@ class KinematicWorld:
         state = self.state
         self._update_clearance()
         self.force_n = self.stiffness_n_per_m * (self.p_tool - state.point)
-        self.torque_n_m = self.rotational_stiffness * pin.log3(
-            tool.rotation @ (state.rotation @ self.grasp_rotation).T
-        )
+        self.torque_n_m = self.rotational_stiffness * pin.log3(tool.rotation @ self._grasp_now.T)
 
     def _update_clearance(self) -> None:
         """The true clearance at the arm's joints and the structure's arc length now."""

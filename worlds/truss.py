@@ -192,11 +192,12 @@ class TrussPlant:
 
     def _make_state(self, speed: float, q_gen: float, Fn: float) -> PlantState:
         s = self._s
+        point, tangent, rotation = self._path.point_tangent_rotation(s)
         return PlantState(
             s_m=s,
-            point=self._path.point(s),
-            tangent=self._path.tangent(s),
-            rotation=self._path.rotation(s),
+            point=point,
+            tangent=tangent,
+            rotation=rotation,
             speed_m_per_s=speed,
             generalized_force_n=q_gen,
             normal_force_n=Fn,

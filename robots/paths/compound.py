@@ -153,6 +153,16 @@ class CompoundPath(ConstraintPath):
         k, sk = self._local(s_m)
         return self._stages[k].rotation(sk) @ self._rot_before[k]
 
+    def point_tangent_rotation(self, s_m: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`point`, :meth:`tangent`, :meth:`rotation` from one stage look-up."""
+        k, sk = self._local(s_m)
+        p, tangent, rotation = self._stages[k].point_tangent_rotation(sk)
+        o = self._offsets_t[k]
+        p[0] += o[0]
+        p[1] += o[1]
+        p[2] += o[2]
+        return p, tangent, rotation @ self._rot_before[k]
+
     def angular_rate_per_m(self, s_m: float) -> FloatArray:
         """``w_s(s) = w_k(s_k)`` [rad/m]."""
         k, sk = self._local(s_m)

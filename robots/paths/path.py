@@ -80,6 +80,11 @@ class ConstraintPath(ABC):
         clamp_s(s_m, self.length_m)
         return np.zeros(3)
 
+    def point_tangent_rotation(self, s_m: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(point(s), tangent(s), rotation(s))`` in one call: the plant's state every
+        cycle, where a path may share the work of the three (the same values)."""
+        return self.point(s_m), self.tangent(s_m), self.rotation(s_m)
+
     def rigid_transform(self, s_m: float) -> tuple[FloatArray, FloatArray]:
         """Motion ``(R, t)`` of the body carrying the grasp: ``x(s) = R x(0) + t``.
 
@@ -243,9 +248,13 @@ def count_pairs_within(starts_m: FloatArray, ends_m: FloatArray, span_m: float) 
 
 def rodrigues(axis_unit: FloatArray, angle_rad: float) -> FloatArray:
     """Rotation matrix ``R = I + sin(a) K + (1 - cos(a)) K^2`` about a unit axis."""
+    return rodrigues_cos_sin(axis_unit, math.cos(angle_rad), math.sin(angle_rad))
+
+
+def rodrigues_cos_sin(axis_unit: FloatArray, c: float, s: float) -> FloatArray:
+    """:func:`rodrigues` from the angle's cosine ``c`` and sine ``s`` (a caller that has
+    them already skips the two calls)."""
     x, y, z = float(axis_unit[0]), float(axis_unit[1]), float(axis_unit[2])
-    c = math.cos(angle_rad)
-    s = math.sin(angle_rad)
     C = 1.0 - c
     return np.array(
         [

@@ -36,6 +36,7 @@ from predforce.robots.paths.path import (
     clamp_s_array,
     perpendicular_unit,
     rodrigues,
+    rodrigues_cos_sin,
 )
 
 #: Smallest accepted arc length per radian ``rho`` [m/rad].
@@ -177,6 +178,32 @@ class ScrewPath(ConstraintPath):
                 co * rv[2] - si * ru[2] + f * bk[2],
             ]
         )
+
+    def point_tangent_rotation(self, s_m: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`point`, :meth:`tangent` and :meth:`rotation` from one clamp and one
+        cosine and sine of ``theta`` (the same arithmetic, so the same values)."""
+        th = clamp_s(s_m, self._length) * self._theta_per_m
+        co = math.cos(th)
+        si = math.sin(th)
+        c, ru, rv, bk = self._c_t, self._ru_t, self._rv_t, self._bk_t
+        point = np.array(
+            [
+                c[0] + co * ru[0] + si * rv[0] + th * bk[0],
+                c[1] + co * ru[1] + si * rv[1] + th * bk[1],
+                c[2] + co * ru[2] + si * rv[2] + th * bk[2],
+            ]
+        )
+        f = self._theta_per_m
+        fco = f * co
+        fsi = f * si
+        tangent = np.array(
+            [
+                fco * rv[0] - fsi * ru[0] + f * bk[0],
+                fco * rv[1] - fsi * ru[1] + f * bk[1],
+                fco * rv[2] - fsi * ru[2] + f * bk[2],
+            ]
+        )
+        return point, tangent, rodrigues_cos_sin(self._k, co, si)
 
     def rotation(self, s_m: float) -> FloatArray:
         """``R(s) = Rot(k, theta(s))`` (Rodrigues)."""
