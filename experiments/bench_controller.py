@@ -34,7 +34,9 @@ side by side in one run:
    (``eps_abs = eps_rel = 1e-10``). The largest tool-position gap between a replay and the
    whole-arm run is printed (the whole-arm arm lags a little where its acceleration
    limits bind, which the replays do not have).
-6. **ratios**: whole-arm / pink's fastest (target < 1) and whole-arm / minimal (target <= 2).
+6. **ratios**: whole-arm / pink's fastest (target < 1), whole-arm / minimal (target <= 2),
+   and the simulated cycle (``1 / sim cycles/s``) / whole-arm median (target <= 1.5): what
+   the world, the link, the ground station and the log add to the controller.
 7. **where the time goes** (panda, else the first robot; whole-arm): separate timers around
    the estimator, the orientation follower, the kinematics, the collision distances (coal)
    and rows, the pseudo-inverses, the acceleration and lag shaping, the rest of the QP
@@ -54,7 +56,8 @@ The printed tables are Markdown; the last line of output is one JSON object mapp
 robot to its numbers (``docs/method.md`` 5.8: ``cycle_us_median``, ``cycle_us_p99``,
 ``pink_osqp_us_median``, ``pink_fastest_us_median``, ``sim_cycles_per_s``, and
 ``box_cycle_us_median/p99``, ``minimal_cycle_us_median``, ``cycle_over_pink_fastest``,
-``cycle_over_minimal``, the breakdown robot's ``breakdown_us_mean``). pink is optional
+``cycle_over_minimal``, ``sim_cycle_over_cycle``, the breakdown robot's
+``breakdown_us_mean``). pink is optional
 (``pip install '.[bench]'``); without it the pink columns are null.
 
 Usage::
@@ -768,12 +771,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         fastest_med = _median_us(fastest.cycle_ns) if fastest else None
         over_pink = ours_med / fastest_med if fastest_med else None
         over_minimal = ours_med / minimal_med
+        sim_over_cycle = 1e6 / rate_per_s / ours_med if rate_per_s > 0 else None
         rows.append(
             f"| {name} | {ours_med:.1f} / {_p99_us(ours):.1f} | "
             f"{_median_us(box):.1f} / {_p99_us(box):.1f} | "
             f"{minimal_med:.1f} / {_p99_us(measured.minimal_ns):.1f} | {_fmt(pink_osqp_med)} | "
             + (f"{fastest_med:.1f} ({fastest.solver}) | " if fastest else "n/a | ")
-            + f"{_fmt(over_pink, 2)} | {over_minimal:.2f} | {rate_per_s:.0f} |"
+            + f"{_fmt(over_pink, 2)} | {over_minimal:.2f} | {rate_per_s:.0f} | "
+            + f"{_fmt(sim_over_cycle, 2)} |"
         )
         pink_rows.append(
             f"| {name} | predforce minimal (daqp) | {minimal_med:.1f} | "
@@ -797,6 +802,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "minimal_cycle_us_median": _round(minimal_med),
             "cycle_over_pink_fastest": _round(over_pink, 3),
             "cycle_over_minimal": _round(over_minimal, 3),
+            "sim_cycle_over_cycle": _round(sim_over_cycle, 3),
         }
         if measured.parts_ns:
             summary[name]["breakdown_us_mean"] = {  # type: ignore[assignment]
@@ -809,9 +815,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(
         "| robot | whole-arm median/p99 us | box (no collision rows) median/p99 us | "
         "minimal median/p99 us | pink+osqp median us | pink+fastest (name) median us | "
-        "whole-arm/pink_fastest | whole-arm/minimal | sim cycles/s |"
+        "whole-arm/pink_fastest | whole-arm/minimal | sim cycles/s | sim cycle/whole-arm |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     print("\n".join(rows))
     print()
     print(
@@ -821,8 +827,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "builds it; box: the same with `collision_avoidance: false`. minimal: hand-written "
         "kinematics + box QP + daqp + integrate on the same targets. pink: solve_ik + "
         "integrate_inplace (integrate + FK); pink+osqp uses qpsolvers' defaults. Targets: "
-        "whole-arm/pink_fastest < 1, whole-arm/minimal <= 2. sim cycles/s is full simulate() "
-        "(plant, link, ground station, clearance, logging)."
+        "whole-arm/pink_fastest < 1, whole-arm/minimal <= 2, sim cycle/whole-arm <= 1.5. "
+        "sim cycles/s is full simulate() (plant, link, ground station, clearance, logging); "
+        "sim cycle/whole-arm is its cycle (1 / sim cycles/s) over the whole-arm median."
     )
     print()
     if pink_rows:

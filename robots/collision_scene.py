@@ -146,18 +146,14 @@ class CollisionScene:
 
     def clearance(self, data: pin.Data) -> tuple[float, int]:
         """(smallest distance [m], its pair index: the first of equals) at the joint
-        placements ``data.oMi``; (inf, -1) without pairs.
+        placements ``data.oMi``, which must be finite; (inf, -1) without pairs.
 
         Reads the nearest pair's result only (pinocchio finds it while it computes them
         all; reading every result costs 0.1 us a pair), so :attr:`distances_m` is not
-        refreshed. Pinocchio's search passes over NaN distances; when none is a number
-        (non-finite joints), the answer is NaN, from :meth:`update`."""
+        refreshed. At non-finite placements use :meth:`update`: coal answers some pairs
+        with 0 there and pinocchio's search passes over the NaN ones."""
         if not self.pairs:
             return float("inf"), -1
         pin.updateGeometryPlacements(self.model, data, self.geometry_model, self.geometry_data)
         pair = pin.computeDistances(self.geometry_model, self.geometry_data)
-        if pair < len(self.pairs):  # none smaller than inf: NaN or inf everywhere
-            return self._results[pair].min_distance, pair
-        distances = self.update(data)
-        pair = int(np.argmin(distances))
-        return float(distances[pair]), pair
+        return self._results[pair].min_distance, pair

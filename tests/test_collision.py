@@ -5,6 +5,7 @@ query, the clearance invariant, and bad obstacle specs."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import coal
 import numpy as np
@@ -13,7 +14,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from predforce.build import known_obstacles, setup_run
+from predforce.build import build_clearance, known_obstacles, setup_run
 from predforce.control.qp import ArmController
 from predforce.control.qp.collision import CollisionConstraint
 from predforce.errors import ConfigError
@@ -22,9 +23,15 @@ from predforce.logschema import LogTable, log_columns
 from predforce.robots.arm import ROBOT_NAMES, load_robot
 from predforce.robots.collision_geometry import arm_collision_model, fit_capsule
 from predforce.robots.collision_scene import CollisionScene
-from predforce.robots.obstacles import Obstacle, box_obstacle, obstacles_from_spec
+from predforce.robots.obstacles import (
+    Obstacle,
+    box_obstacle,
+    capsule_obstacle,
+    obstacles_from_spec,
+)
 from predforce.scenario import load_scenario, scenario_from_dict
 from predforce.simulation import simulate
+from predforce.worlds.clearance import TRUSS_MEMBER_RADIUS_M, _without_handle, bus_obstacle
 from predforce.worlds.satellite import SatelliteGeometry
 
 PANDA = load_robot("panda")
@@ -311,3 +318,75 @@ def test_the_controller_knows_the_grasped_truss_less_its_handle_riding_on_the_to
     assert (np.abs(local) <= np.asarray(truss.shape.halfSide) + 1e-9).all()
     grasp = (geometry.path.point(0.0) - box.translation) @ box.rotation
     assert (np.abs(grasp) > np.asarray(truss.shape.halfSide) + 0.05).any()  # handle left out
+
+
+def _members_moved_one_by_one(scenario_name: str, robot_name: str) -> tuple[Any, ...]:
+    """(the world's monitor, the scene it replaced, the run's set-up): in that scene every
+    truss member is an obstacle of the world, placed by ``motion * member``
+    (``move_obstacle``), and every pair is read."""
+    scenario = load_scenario(scenario_name).with_overrides(robot=robot_name)
+    setup = setup_run(scenario)
+    members = [
+        capsule_obstacle(f"truss{i}", a, b, TRUSS_MEMBER_RADIUS_M)
+        for i, (a, b) in enumerate(_without_handle(SatelliteGeometry.for_path(setup.true_path)))
+    ]
+    fixed = [bus_obstacle(SatelliteGeometry.for_path(setup.nominal_path))]
+    arm = arm_collision_model(setup.robot)
+    exempt = {len(fixed) + i: arm.grasping for i in range(len(members))}
+    one_by_one = CollisionScene(
+        setup.robot, fixed + members, exempt=exempt, fixed_links=True, arm=arm
+    )
+    return build_clearance(scenario, setup), one_by_one, setup
+
+
+@pytest.mark.parametrize(
+    ("scenario_name", "robot_name"),
+    [("hinge-panel", "panda"), ("coilable-mast", "ur5"), ("hinge-panel-vertical", "xarm7")],
+)
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), fraction=st.floats(0.0, 1.0))
+def test_the_carried_truss_gives_the_clearance_of_members_moved_one_by_one(
+    scenario_name: str, robot_name: str, seed: int, fraction: float
+) -> None:
+    """The monitor's truss on one carrier joint and its nearest pair from pinocchio's
+    search: the same distance and pair, bit for bit, as every member moved and every pair
+    read, at random joints and arc lengths (the logged ``clearance_m`` depends on it)."""
+    monitor, one_by_one, setup = _members_moved_one_by_one(scenario_name, robot_name)
+    robot = setup.robot
+    assert monitor.scene.pair_names == one_by_one.pair_names
+    s_m = fraction * setup.true_path.length_m
+    motion = pin.SE3(*setup.true_path.rigid_transform(s_m))
+    for k, obstacle in enumerate(one_by_one.obstacles):
+        if obstacle.name.startswith("truss"):
+            one_by_one.move_obstacle(k, motion * obstacle.placement)
+    rng = np.random.default_rng(seed)
+    q = np.clip(setup.q_start + rng.normal(0.0, 0.3, robot.nq), robot.q_min, robot.q_max)
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q)
+    distances = one_by_one.update(data)
+    nearest = int(np.argmin(distances))
+    assert monitor.clearance(q, s_m) == (distances[nearest], one_by_one.pair_names[nearest])
+
+
+def test_the_scene_clearance_is_the_smallest_distance_bit_for_bit() -> None:
+    """clearance() reads only the nearest pair: the same (distance, pair) as every pair
+    read, bit for bit. Two scenes, one call each per configuration: coal starts a pair's
+    search from its last result, so a second call on the same scene may differ in the
+    last bits."""
+    wall = box_obstacle("wall", np.array([0.5, 0.0, 0.4]), np.array([0.05, 1.0, 1.0]), np.eye(3))
+    nearest_only, every_pair = CollisionScene(PANDA, [wall]), CollisionScene(PANDA, [wall])
+    data = PANDA.model.createData()
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        q = np.clip(PANDA.q_home + rng.normal(0.0, 0.5, PANDA.nq), PANDA.q_min, PANDA.q_max)
+        pin.forwardKinematics(PANDA.model, data, q)
+        distances = every_pair.update(data)
+        assert nearest_only.clearance(data) == (distances.min(), int(np.argmin(distances)))
+
+
+def test_the_monitor_reports_nan_joints_as_a_nan_clearance() -> None:
+    """Not as a contact: at NaN placements coal answers some pairs with 0."""
+    scenario = load_scenario("hinge-panel")
+    monitor = build_clearance(scenario, setup_run(scenario))
+    distance, pair = monitor.clearance(np.full(PANDA.nq, np.nan), 0.1)
+    assert np.isnan(distance) and pair == monitor.scene.pair_names[0]

@@ -138,6 +138,22 @@ def test_rigid_transform_carries_the_point(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", NAMES)
+@settings(max_examples=60, deadline=None)
+@given(fraction=st.floats(-0.2, 1.2))
+def test_point_tangent_rotation_is_the_three_calls_bit_for_bit(name: str, fraction: float) -> None:
+    """The plant's one call per cycle gives exactly what the three calls give (the logs
+    depend on every bit), at ends, joins and outside [0, L] (clamped) too."""
+    path = PATHS[name]
+    for s in (fraction * path.length_m, 0.0, path.length_m, *path.latches_s):
+        point, tangent, rotation = path.point_tangent_rotation(s)
+        assert np.array_equal(point, path.point(s))
+        assert np.array_equal(tangent, path.tangent(s))
+        assert np.array_equal(rotation, path.rotation(s))
+    point[:] = 99.0  # the arrays are the caller's own
+    assert not np.array_equal(path.point_tangent_rotation(s)[0], point)
+
+
+@pytest.mark.parametrize("name", NAMES)
 def test_bad_arc_length_raises(name: str) -> None:
     path = PATHS[name]
     with pytest.raises(ConfigError):

@@ -19,6 +19,7 @@ them, but a fixed body placed through the base is a collision all the same).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import coal
@@ -126,7 +127,11 @@ class ClearanceMonitor:
         ]
         scene_obstacles = fixed + carried
         arm = arm_collision_model(robot)
-        exempt = {len(fixed) + i: arm.grasping for i in range(len(carried))}
+        # The base's capsules are not paired with the members: as when the members were
+        # bodies of the world, which the scene's pair rule does not pair with the base.
+        capsules_of_arm = arm.geometry_model.geometryObjects
+        on_base = {i for i, o in enumerate(capsules_of_arm) if o.parentJoint == 0}
+        exempt = {len(fixed) + i: arm.grasping | on_base for i in range(len(carried))}
         self.scene = CollisionScene(
             robot, scene_obstacles, exempt=exempt, fixed_links=True, arm=arm, model=model
         )
@@ -141,5 +146,13 @@ class ClearanceMonitor:
             if self._carried_at is None or self._carried_at[0] != s_m:  # at rest: as it was
                 self._carried_at = (s_m, pin.SE3(*self._truss.path.rigid_transform(s_m)))
             self._data.oMi[self._carrier] = self._carried_at[1]
-        distance, pair = self.scene.clearance(self._data)
-        return distance, ("" if pair < 0 else self.scene.pair_names[pair])
+        scene = self.scene
+        if not scene.count:
+            return float("inf"), ""
+        if math.isfinite(sum(q.tolist())):
+            distance, pair = scene.clearance(self._data)
+        else:  # NaN joints: every pair, the first NaN (coal answers some pairs with 0)
+            distances = scene.update(self._data)
+            pair = int(np.argmin(distances))
+            distance = float(distances[pair])
+        return distance, scene.pair_names[pair]
