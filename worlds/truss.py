@@ -193,16 +193,9 @@ class TrussPlant:
     def _make_state(self, speed: float, q_gen: float, Fn: float) -> PlantState:
         s = self._s
         point, tangent, rotation = self._path.point_tangent_rotation(s)
+        # Positional (the fields' order): keywords cost 0.5 us more, every cycle.
         return PlantState(
-            s_m=s,
-            point=point,
-            tangent=tangent,
-            rotation=rotation,
-            speed_m_per_s=speed,
-            generalized_force_n=q_gen,
-            normal_force_n=Fn,
-            latched=self._latched,
-            at_end=s >= self._length,
+            s, point, tangent, rotation, speed, q_gen, Fn, self._latched, s >= self._length
         )
 
     def __repr__(self) -> str:
