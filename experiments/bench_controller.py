@@ -153,7 +153,8 @@ BREAKDOWN_LABELS = {
     "orientation": "orientation follower (update + predict)",
     "rest": "guard, filter, rest of rule, rate limits, supervisor, collision observe",
     "kinematics": "kinematics (joint Jacobians, tool placement, tool Jacobian)",
-    "distances": "collision distances (capsule placements + coal distances)",
+    "distances": "collision distances (capsule placements + coal distances; the nearest "
+    "pair alone when no pair is within reach)",
     "rows": "collision rows (nearest pairs, witness points, G and h)",
     "pseudo_inverse": "pseudo-inverses (null space, capability)",
     "shaping": "Python acceleration and lag shaping (twist, braking bounds, narrowing, rows)",
@@ -329,6 +330,7 @@ def run_closed_loop(
         if controller.collision is not None:
             wrapped += [
                 ("distances", controller.collision.scene, "update"),
+                ("nearest", controller.collision.scene, "clearance"),
                 ("rows", controller.collision, "rows"),
             ]
         for name, owner, attribute in wrapped:
@@ -362,7 +364,7 @@ def run_closed_loop(
             orientation_ns = took["orientation_update"] + took["orientation_predict"]
             shaping_ns = sum(took[name] for name in SHAPING_METHODS)
             compiled_ns = took["compiled_build"] + took["compiled_rows"]
-            distances_ns = took.get("distances", 0)
+            distances_ns = took.get("distances", 0) + took.get("nearest", 0)
             rows_ns = took.get("rows", 0) - distances_ns
             arm_ns = took["arm_step"]
             parts["estimator"].append(took["estimator"])

@@ -97,7 +97,8 @@ class CollisionScene:
         ).reshape(-1, 2)
         names = list(self.arm.link_names) + [o.name for o in self.obstacles]
         self.pair_names: tuple[str, ...] = tuple(f"{names[i]}-{names[j]}" for i, j in pairs)
-        self.distances_m = np.full(len(pairs), np.inf)
+        self._distances_m = np.full(len(pairs), np.inf)
+        self._distances_read = True
         # Wrappers of the results, taken once: reading them is then ~0.1 us a pair.
         self._results = list(self.geometry_data.distanceResults)
         self._n_arm = n_arm
@@ -120,8 +121,17 @@ class CollisionScene:
         pin.updateGeometryPlacements(self.model, data, self.geometry_model, self.geometry_data)
         if self.pairs:
             pin.computeDistances(self.geometry_model, self.geometry_data)
-            self.distances_m[:] = [result.min_distance for result in self._results]
+            self._distances_read = False
         return self.distances_m
+
+    @property
+    def distances_m(self) -> np.ndarray:
+        """Every pair's signed distance [m] (P,) at the last :meth:`update` or
+        :meth:`clearance` (read from coal's results when first asked for)."""
+        if not self._distances_read:
+            self._distances_m[:] = [result.min_distance for result in self._results]
+            self._distances_read = True
+        return self._distances_m
 
     def witness(self, pair: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(nearest point on the first body, on the second, unit normal from the first to
@@ -149,11 +159,12 @@ class CollisionScene:
         placements ``data.oMi``, which must be finite; (inf, -1) without pairs.
 
         Reads the nearest pair's result only (pinocchio finds it while it computes them
-        all; reading every result costs 0.1 us a pair), so :attr:`distances_m` is not
-        refreshed. At non-finite placements use :meth:`update`: coal answers some pairs
+        all; reading every result costs 0.1 us a pair); :attr:`distances_m` reads the rest
+        when asked. At non-finite placements use :meth:`update`: coal answers some pairs
         with 0 there and pinocchio's search passes over the NaN ones."""
         if not self.pairs:
             return float("inf"), -1
         pin.updateGeometryPlacements(self.model, data, self.geometry_model, self.geometry_data)
         pair = pin.computeDistances(self.geometry_model, self.geometry_data)
+        self._distances_read = False
         return self._results[pair].min_distance, pair

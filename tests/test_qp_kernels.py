@@ -271,3 +271,43 @@ def test_the_rotation_vector_is_pinocchios(axis: tuple, angle: float, seed: int)
     else:  # near pi the diagonal's square roots (1e-6); at pi w and -w are both right
         np.testing.assert_allclose(pin.exp3(got[1:] / 2.0), A @ B.T, atol=1e-6)
         assert abs(np.linalg.norm(got[1:] / 2.0) - angle) < 1e-6
+
+
+def test_a_row_moved_by_a_joint_without_acceleration_limit_keeps_its_damper_speed() -> None:
+    G = np.array([[1.0, 0.5], [0.0, 1.0]])
+    h = np.array([0.3, 0.3])
+    bounds = np.array([[-1.0, -1.0], [1.0, 1.0]])
+    kernels.brake_before_contact(
+        G, h, 2, np.array([0.02, 0.01]), 0.005, np.array([math.inf, 10.0]), bounds, 1e-3
+    )
+    assert h[0] == 0.3  # no braking bound: the damper's own h
+    # the second row moves with the limited joint alone: braking at 5 m/s^2 over 5 mm
+    assert h[1] == kernels.braking_speed(0.005, 5.0, 1e-3) < 0.3
+
+
+@settings(max_examples=200, deadline=None)
+@given(k=st.integers(1, 6), nv=st.integers(5, 9), seed=st.integers(0, 2**32 - 1))
+def test_the_damper_rows_are_the_closing_rate_formula(k: int, nv: int, seed: int) -> None:
+    """G = n^T (J_a(p_a) - J_b(p_b)) over the dofs moving each body, a point p moving at
+    J_lin + J_ang x p with the WORLD-frame Jacobians; h = max(slope (d - d_s), 0)."""
+    rng = np.random.default_rng(seed)
+    pair_count = k + 3
+    pairs = rng.choice(pair_count, size=k, replace=False)
+    points = rng.normal(scale=0.5, size=(2 * k, 3))
+    normals = rng.normal(size=(2 * k, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    J = rng.normal(size=(6, nv))
+    support_first = (rng.random((pair_count, nv)) < 0.7).astype(float)
+    support_second = (rng.random((pair_count, nv)) < 0.4).astype(float)
+    distances = rng.uniform(-0.01, 0.08, size=k)
+    G, h = np.full((k + 2, nv), 7.0), np.full(k + 2, 7.0)
+    kernels.damper_rows(
+        points, normals, J, support_first, support_second, pairs, distances, 25.0, 0.005, G, h
+    )
+    for row, pair in enumerate(pairs):
+        n = normals[row]
+        rate_a = (n @ J[:3] + np.cross(points[row], n) @ J[3:]) * support_first[pair]
+        rate_b = (n @ J[:3] + np.cross(points[k + row], n) @ J[3:]) * support_second[pair]
+        np.testing.assert_allclose(G[row], rate_a - rate_b, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(h[:k], np.maximum(25.0 * (distances - 0.005), 0.0), rtol=1e-15)
+    assert (G[k:] == 7.0).all() and (h[k:] == 7.0).all()  # rows past k untouched

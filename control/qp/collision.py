@@ -106,7 +106,11 @@ class CollisionConstraint:
         # Per pair, the support of its first and of its second body's joint (P, nv).
         self._support_first = self._support[self.scene.pair_joints[:, 0]]
         self._support_second = self._support[self.scene.pair_joints[:, 1]]
-        self._points, self._normals = np.zeros((2 * max_rows, 6)), np.zeros((2 * max_rows, 6))
+        self._points, self._normals = np.zeros((2 * max_rows, 3)), np.zeros((2 * max_rows, 3))
+        # numba (and the scipy it loads) come with the first constraint, not with the import
+        from predforce.control.qp import kernels
+
+        self._kernels = kernels
         self.G = np.zeros((max_rows, robot.nv))
         self.h = np.ones(max_rows)
         self.rows_pairs = np.full(max_rows, -1, dtype=np.intp)
@@ -137,7 +141,6 @@ class CollisionConstraint:
         controller's :class:`Configuration` does that every cycle). The arrays are this
         object's own, rewritten at the next call.
         """
-        distances = self.scene.update(data)
         G, h = self.G, self.h
         # Only the rows in use last time hold values: pad them again (the rest are padded).
         if self.row_count:
@@ -149,6 +152,13 @@ class CollisionConstraint:
             self.row_count = 0
         if not self.scene.count:
             return G, h
+        if self._first or self._any_inside:
+            distances = self.scene.update(data)
+        else:  # the common case: no pair within reach needs more than the nearest one
+            self.nearest_m, _pair = self.scene.clearance(data)
+            if self.nearest_m >= max(self.influence_m, reach_m):
+                return G, h
+            distances = self.scene.distances_m
         if self._first:  # pairs inside at the start: no rows, reported by observe()
             self._start_inside(distances)
         elif self._any_inside:  # a self pair inside at the start has rows once clear
@@ -165,23 +175,23 @@ class CollisionConstraint:
         k = near.size
         if k == 0:
             return G, h
-        # Witness points of a (first k) and of b (last k), normals, each twice over in
-        # (x, y, z, x, y, z): p x n then takes three slices (np.cross: ~20 us here).
+        # Witness points of a (first k) and of b (last k), and the normals (first k).
         points, normals = self._points[: 2 * k], self._normals[: 2 * k]
         self.scene.fill_witnesses(near, points, normals)
-        normals[k:, :3] = normals[:k, :3]
-        points[:, 3:] = points[:, :3]
-        normals[:, 3:] = normals[:, :3]
-        moments = points[:, 1:4] * normals[:, 2:5] - points[:, 2:5] * normals[:, 1:4]
-        # n^T J(p) of a point p on joint j's body, from the WORLD-frame Jacobians (twists at
-        # the world origin, data.J): n^T J_lin + (p x n)^T J_ang over the dofs that move j.
-        J = data.J
-        both = normals[:, :3] @ J[:3] + moments @ J[3:]
-        both[:k] *= self._support_first.take(near, axis=0)  # take: ~1 us less than [near]
-        both[k:] *= self._support_second.take(near, axis=0)
-        np.subtract(both[:k], both[k:], out=G[:k])
         near_m = distances.take(near)
-        np.maximum(self._slope * (near_m - self.security_m), 0.0, out=h[:k])
+        self._kernels.damper_rows(
+            points,
+            normals,
+            data.J,
+            self._support_first,
+            self._support_second,
+            near,
+            near_m,
+            self._slope,
+            self.security_m,
+            G,
+            h,
+        )
         self.rows_pairs[:k] = near
         self.row_distances_m[:k] = near_m
         self.row_count = k

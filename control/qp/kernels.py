@@ -441,14 +441,17 @@ def brake_before_contact(
     joints' limits allow; a row the box cannot meet asks no more than the box's best."""
     n = G.shape[1]
     for r in range(row_count):
-        gap = max(row_distances_m[r] - security_m, 0.0)
+        gap = np_max(row_distances_m[r] - security_m, 0.0)
         deceleration = 0.0
         reachable = 0.0
         for k in range(n):
-            deceleration += abs(G[r, k]) * a_max[k]
+            if G[r, k] != 0.0:  # (a joint that does not move the pair limits nothing)
+                deceleration += abs(G[r, k]) * a_max[k]
             reachable += np_min(G[r, k] * bounds[0, k], G[r, k] * bounds[1, k])
         deceleration *= CAPABILITY_MARGIN
-        h[r] = np_max(np_min(h[r], braking_speed(gap, deceleration, dt_s)), reachable)
+        # a joint without an acceleration limit in the row: it may stop at once
+        brake = braking_speed(gap, deceleration, dt_s) if deceleration < math.inf else math.inf
+        h[r] = np_max(np_min(h[r], brake), reachable)
 
 
 @_jit
@@ -503,3 +506,52 @@ def daqp_bounds(
         upper_out[n + r] = h[r]
     for i in range(sense.shape[0]):
         sense[i] = 0
+
+
+@_jit
+def damper_rows(
+    points: np.ndarray,
+    normals: np.ndarray,
+    jacobians: np.ndarray,
+    support_first: np.ndarray,
+    support_second: np.ndarray,
+    pairs: np.ndarray,
+    distances_m: np.ndarray,
+    slope_per_s: float,
+    security_m: float,
+    G: np.ndarray,
+    h: np.ndarray,
+) -> None:
+    """The velocity-damper rows of ``k = len(pairs)`` pairs into ``G[:k]`` and ``h[:k]``:
+    ``G`` the rate at which the joints close each pair, ``n^T (J_a(p_a) - J_b(p_b))``, and
+    ``h = max(slope (d - d_s), 0)``.
+
+    ``points`` (2k, >=3) holds the nearest points on the first bodies then on the second,
+    ``normals`` (>=k, >=3) the unit normals from the first body to the second, in the world;
+    ``jacobians`` (6, nv) the joints' WORLD-frame Jacobians (twists at the world origin:
+    a point ``p`` moves at ``J_lin + J_ang x p``); ``support_first/second`` (P, nv) the dofs
+    that move each pair's first and second body; ``distances_m`` the pairs' distances."""
+    k = pairs.shape[0]
+    n = G.shape[1]
+    for r in range(k):
+        pair = pairs[r]
+        nx, ny, nz = normals[r, 0], normals[r, 1], normals[r, 2]
+        for side in range(2):
+            px, py, pz = points[side * k + r, 0], points[side * k + r, 1], points[side * k + r, 2]
+            # n^T (J_lin + J_ang x p) = n^T J_lin + (p x n)^T J_ang
+            mx, my, mz = py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx
+            support = support_first if side == 0 else support_second
+            for j in range(n):
+                rate = (
+                    nx * jacobians[0, j]
+                    + ny * jacobians[1, j]
+                    + nz * jacobians[2, j]
+                    + mx * jacobians[3, j]
+                    + my * jacobians[4, j]
+                    + mz * jacobians[5, j]
+                ) * support[pair, j]
+                if side == 0:
+                    G[r, j] = rate
+                else:
+                    G[r, j] -= rate
+        h[r] = np_max(slope_per_s * (distances_m[r] - security_m), 0.0)
