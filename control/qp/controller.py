@@ -309,6 +309,9 @@ class ArmController:
             return QPProblem(H, c, bounds[0], bounds[1])
         if limited:  # rows from as far ahead as the tool needs to brake, h within braking
             G, h = self.collision.rows(config.data, reach_m)
+        else:
+            G, h = self.collision.rows(config.data)
+        if limited and self.collision.row_count:  # (no rows in use: all padded, h = 1)
             h = h.copy()
             kernels.brake_before_contact(
                 G,
@@ -320,8 +323,6 @@ class ArmController:
                 bounds,
                 dt_s,
             )
-        else:
-            G, h = self.collision.rows(config.data)
         return QPProblem(H, c, bounds[0], bounds[1], G, h)
 
     def step(
@@ -350,6 +351,8 @@ class ArmController:
             self._flags[self._kernels.ROWS_HELD] = (
                 problem.G is not None
                 and problem.h is not None
+                and self.collision is not None
+                and self.collision.row_count > 0  # padded rows (G = 0, h = 1) never bind
                 and self._kernels.any_row_binding(
                     problem.G, problem.h, self._v_last, BINDING_TOLERANCE_M_PER_S
                 )
