@@ -39,6 +39,7 @@ def test_the_braking_speed_is_numpys_bit_for_bit(
 def test_the_braking_speed_of_an_infinite_distance_is_unbounded() -> None:
     assert kernels.braking_speed(math.inf, 10.0, 1e-3) == math.inf
     assert kernels.braking_speed(0.0, 10.0, 1e-3) == 0.0
+    assert math.isnan(kernels.braking_speed(math.nan, 10.0, 1e-3))  # NaN stays NaN
 
 
 @settings(max_examples=300, deadline=None)
@@ -179,6 +180,7 @@ def test_the_rows_brake_before_contact_as_the_numpy_formula(k: int, nv: int, see
     deceleration = kernels.CAPABILITY_MARGIN * np.abs(used).dot(a_max)
     with np.errstate(divide="ignore", invalid="ignore"):
         braking = braking_speed(np.maximum(distances[:k] - security, 0.0), deceleration, dt_s)
+    braking = np.where(deceleration > 0.0, braking, np.inf)  # a row no joint moves: no bound
     reachable = np.minimum(used * bounds[0], used * bounds[1]).sum(axis=1)
     expected = np.maximum(np.minimum(h[:k], braking), reachable)
     np.testing.assert_allclose(got[:k], expected, rtol=1e-12, atol=1e-15)

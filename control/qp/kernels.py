@@ -73,7 +73,8 @@ def braking_speed(distance_m: float, a_max: float, dt_s: float) -> float:
     if distance_m == math.inf:
         return math.inf
     step = a_max * dt_s
-    steps_before_stop = math.floor(0.5 * (math.sqrt(1.0 + 8.0 * distance_m / (step * dt_s)) - 1.0))
+    # np.floor, not math.floor: numba's math.floor is an integer, undefined for NaN and inf
+    steps_before_stop = np.floor(0.5 * (math.sqrt(1.0 + 8.0 * distance_m / (step * dt_s)) - 1.0))
     return distance_m / (dt_s * (steps_before_stop + 1.0)) + 0.5 * step * steps_before_stop
 
 
@@ -449,8 +450,10 @@ def brake_before_contact(
                 deceleration += abs(G[r, k]) * a_max[k]
             reachable += np_min(G[r, k] * bounds[0, k], G[r, k] * bounds[1, k])
         deceleration *= CAPABILITY_MARGIN
-        # a joint without an acceleration limit in the row: it may stop at once
-        brake = braking_speed(gap, deceleration, dt_s) if deceleration < math.inf else math.inf
+        # no braking bound where no joint moves the pair (0) or one without an acceleration
+        # limit does (inf: it may stop at once); NaN in G reaches h through ``reachable``
+        limited = 0.0 < deceleration < math.inf
+        brake = braking_speed(gap, deceleration, dt_s) if limited else math.inf
         h[r] = np_max(np_min(h[r], brake), reachable)
 
 
