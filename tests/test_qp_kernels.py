@@ -313,3 +313,37 @@ def test_the_damper_rows_are_the_closing_rate_formula(k: int, nv: int, seed: int
         np.testing.assert_allclose(G[row], rate_a - rate_b, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(h[:k], np.maximum(25.0 * (distances - 0.005), 0.0), rtol=1e-15)
     assert (G[k:] == 7.0).all() and (h[k:] == 7.0).all()  # rows past k untouched
+
+
+@pytest.mark.parametrize("name", ROBOT_NAMES)
+def test_a_far_target_changes_the_twist_by_the_margin_of_the_acceleration_limits(
+    name: str,
+) -> None:
+    """Away from singularities, the twist's change from the present one asks the joints
+    (through the capability pseudo-inverse) for at most SPEED_UP_MARGIN of their
+    acceleration limits in a cycle, and for that much when the target is far."""
+    robot = ROBOTS[name]
+    controller = ArmController(robot)
+    rng = np.random.default_rng(5)
+    dt_s, checked = 1e-3, 0
+    for _ in range(30):
+        q = _random_configuration(robot, rng, outside=False)
+        controller.configuration.update(q)
+        tool = controller.configuration.tool_position.copy()
+        rotation = controller.configuration.tool_rotation.copy()
+        v_last = rng.normal(scale=0.02, size=robot.nv)
+        controller.reset_motion(v_last)
+        controller.build_problem(q, tool, rotation, dt_s)  # last cycle's target: here
+        controller._v_last = v_last.copy()
+        controller.build_problem(q, tool + rng.normal(scale=0.05, size=3), rotation, dt_s)
+        pinv = controller._null_space_inverse
+        if np.abs(pinv).max() * kernels.SINGULAR_SIGMA > 1.0:
+            continue  # near a singularity the twist is not shaped
+        J = controller.configuration.tool_jacobian
+        change = controller._twist - J @ v_last
+        joint_change = controller._capability @ change
+        used = np.abs(joint_change) / (controller._a_max * dt_s)
+        assert used.max() <= kernels.SPEED_UP_MARGIN * (1.0 + 1e-9)
+        assert used.max() >= 0.99 * kernels.SPEED_UP_MARGIN  # the far target: it binds
+        checked += 1
+    assert checked >= 10
