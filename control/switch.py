@@ -184,6 +184,7 @@ class CommandSwitch:
         self._previous = Source.MANUAL
         self._held: tuple[np.ndarray, np.ndarray] | None = None
         self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._last_weight = 1.0  # the handover weight of the last target executed
         self._anchor: np.ndarray | None = None
         self._samples: deque[tuple[float, np.ndarray, np.ndarray]] = deque(
             maxlen=max(2, round(params.window_s / dt_s) + 1)
@@ -200,7 +201,10 @@ class CommandSwitch:
         if state == SwitchState.CARRY:
             self._auto_source = source
         if source != self.source:
-            mid_handover = self.handover_weight(t_s) < 1.0
+            # Mid-handover: now, or in the last target executed (a handover that ends at
+            # this very cycle was last executed short of its end: starting again from the
+            # outgoing source alone would skip the rest of that blend, a jump)
+            mid_handover = self.handover_weight(t_s) < 1.0 or self._last_weight < 1.0
             self._held = self._last if mid_handover else None
             self._previous = self.source
             self._handover_start_s = t_s
@@ -370,7 +374,7 @@ class CommandSwitch:
                 )
             r_in = r_out @ pin.exp3(w * pin.log3(r_out.T @ r_in))
             p_in = (1.0 - w) * p_out + w * p_in
-        self._last = (p_in, r_in)
+        self._last, self._last_weight = (p_in, r_in), w
         return p_in, r_in, w
 
     def _candidate(

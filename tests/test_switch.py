@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from predforce.control.devices.base import Buttons
@@ -150,6 +150,9 @@ def test_bad_params_raise_config_errors() -> None:
     handover_s=st.sampled_from([0.0, 0.05, 0.3]),
     requests=st.lists(st.sampled_from(list(Source)), min_size=6, max_size=6),
 )
+# a switch at the cycle where the handover before it ends: (0.113 - 0.063) / 0.05 is 1.0,
+# but the cycle before was executed at w = 0.98 (a 0.3 mm jump, found by CI's fuzzing)
+@example(switch_times=[63, 113], handover_s=0.05, requests=[Source.AUTO, *[Source.MANUAL] * 5])
 def test_no_command_jump_at_any_switch(
     switch_times: list[int], handover_s: float, requests: list[Source]
 ) -> None:
