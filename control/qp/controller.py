@@ -120,6 +120,9 @@ class ArmController:
         collision: the collision-avoidance rows ``G v <= h`` (velocity damper against the
             arm itself and fixed obstacles), or None for a box QP.
 
+    The weights, gains, caps and limits are fixed at construction: the compiled cycle reads
+    a copy of them (build a new controller to change one); ``q_home`` is read every cycle.
+
     Raises:
         ConfigError: for any invalid parameter.
     """
