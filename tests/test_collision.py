@@ -81,6 +81,29 @@ def test_the_panda_srdf_disables_its_listed_pairs() -> None:
     assert frozenset(("panda_link0", "panda_link5")) in names
 
 
+def _rows_at(
+    constraint: CollisionConstraint, q: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(G, the pair of each row, every pair's distance) of ``constraint`` at ``q``."""
+    data = PANDA.model.createData()
+    pin.computeJointJacobians(PANDA.model, data, q)
+    G, _ = constraint.rows(data)
+    return G.copy(), constraint.rows_pairs.copy(), constraint.scene.distances_m.copy()
+
+
+def _distance_rates(
+    constraint: CollisionConstraint, q: np.ndarray, v: np.ndarray, before: np.ndarray
+) -> list[np.ndarray]:
+    """The pairs' distance rates along ``v`` from ``q``, one-sided forward and backward."""
+    eps = 1e-7
+    moved = PANDA.model.createData()
+    rates = []
+    for sign in (1.0, -1.0):
+        pin.forwardKinematics(PANDA.model, moved, pin.integrate(PANDA.model, q, sign * v * eps))
+        rates.append(sign * (constraint.scene.update(moved) - before) / eps)
+    return rates
+
+
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 2**31 - 1))
 def test_damper_rows_match_finite_differences_of_the_distance(seed: int) -> None:
@@ -88,18 +111,10 @@ def test_damper_rows_match_finite_differences_of_the_distance(seed: int) -> None
     wall = box_obstacle("wall", [0.55, 0.0, 0.3], [0.1, 0.5, 0.4], np.eye(3))
     constraint = CollisionConstraint(PANDA, [wall], influence_distance_m=5.0, max_rows=64)
     q = np.clip(PANDA.q_home + rng.normal(0.0, 0.4, PANDA.nq), PANDA.q_min, PANDA.q_max)
-    data = PANDA.model.createData()
-    pin.computeJointJacobians(PANDA.model, data, q)
-    G, _ = constraint.rows(data)
-    G, rows = G.copy(), constraint.rows_pairs.copy()
-    before = constraint.scene.distances_m.copy()
+    G, rows, before = _rows_at(constraint, q)
     assume((before > 0.0).all())  # (an arm inside the wall gets no rows against it)
-    v, eps = rng.normal(0.0, 1.0, PANDA.nv), 1e-7
-    moved = PANDA.model.createData()
-    rates = []
-    for sign in (1.0, -1.0):
-        pin.forwardKinematics(PANDA.model, moved, pin.integrate(PANDA.model, q, sign * v * eps))
-        rates.append(sign * (constraint.scene.update(moved) - before) / eps)
+    v = rng.normal(0.0, 1.0, PANDA.nv)
+    rates = _distance_rates(constraint, q, v, before)
     used = rows >= 0
     assert used.sum() == min(constraint.scene.count, 64)
     # Where the distance is smooth (both one-sided rates agree: not where two faces or two
@@ -281,18 +296,10 @@ def test_rows_against_a_body_carried_by_the_tool_match_finite_differences(seed: 
     constraint = CollisionConstraint(PANDA, [plate], influence_distance_m=5.0, max_rows=64)
     assert tool_joint not in constraint.scene.pair_joints[constraint.scene.pair_obstacles >= 0, 0]
     q = np.clip(PANDA.q_home + rng.normal(0.0, 0.3, PANDA.nq), PANDA.q_min, PANDA.q_max)
-    data = PANDA.model.createData()
-    pin.computeJointJacobians(PANDA.model, data, q)
-    G, _ = constraint.rows(data)
-    G, rows = G.copy(), constraint.rows_pairs.copy()
-    before = constraint.scene.distances_m.copy()
+    G, rows, before = _rows_at(constraint, q)
     assume((before > 1e-3).all())
-    v, eps = rng.normal(0.0, 1.0, PANDA.nv), 1e-7
-    moved = PANDA.model.createData()
-    rates = []
-    for sign in (1.0, -1.0):
-        pin.forwardKinematics(PANDA.model, moved, pin.integrate(PANDA.model, q, sign * v * eps))
-        rates.append(sign * (constraint.scene.update(moved) - before) / eps)
+    v = rng.normal(0.0, 1.0, PANDA.nv)
+    rates = _distance_rates(constraint, q, v, before)
     used = rows >= 0
     smooth = (np.abs(rates[0] - rates[1]) < 1e-4)[rows[used]]
     assert smooth.mean() > 0.8

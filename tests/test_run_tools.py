@@ -201,6 +201,22 @@ def _kept_sweep(tmp_path: Path, spec: dict, *options: str) -> list[Path]:
     return sorted((out / "runs").iterdir())
 
 
+def _check_and_plot(folder: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """`predforce check` finds every invariant holding and `plot` writes a PNG."""
+    capsys.readouterr()
+    assert main(["check", str(folder)]) == 0
+    assert "every invariant holds" in capsys.readouterr().out
+    assert main(["plot", str(folder)]) == 0
+    assert (folder / "report.png").read_bytes()[:8] == PNG_MAGIC
+
+
+def _replay(folder: Path, tmp_path: Path) -> None:
+    """`predforce replay --html` writes an HTML page."""
+    html = tmp_path / "replay.html"
+    assert main(["replay", str(folder), "--html", str(html)]) == 0
+    assert html.read_text().startswith("<!DOCTYPE html>")
+
+
 def test_sweep_keep_logs_keeps_run_folders_that_check_and_plot_take(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -211,14 +227,8 @@ def test_sweep_keep_logs_keeps_run_folders_that_check_and_plot_take(
         assert {"log.csv", "scenario.json", "metrics.json"} <= {p.name for p in folder.iterdir()}
         record = json.loads((folder / "metrics.json").read_text())
         assert record["status"] == "ok" and record["run_id"] == folder.name
-        capsys.readouterr()
-        assert main(["check", str(folder)]) == 0
-        assert "every invariant holds" in capsys.readouterr().out
-        assert main(["plot", str(folder)]) == 0
-        assert (folder / "report.png").read_bytes()[:8] == PNG_MAGIC
-    html = tmp_path / "replay.html"
-    assert main(["replay", str(folders[0]), "--html", str(html)]) == 0
-    assert html.read_text().startswith("<!DOCTYPE html>")
+        _check_and_plot(folder, capsys)
+    _replay(folders[0], tmp_path)
     # The sweep's record holds the run's metrics: compare reads them from it.
     capsys.readouterr()
     assert main(["compare", *map(str, folders), "--out", str(tmp_path / "c.png")]) == 0
@@ -236,13 +246,8 @@ def test_sweep_keeps_parquet_logs_that_check_plot_replay_and_compare_take(
     (folder,) = _kept_sweep(tmp_path, spec, "--log-format", "parquet")
     names = {p.name for p in folder.iterdir()}
     assert "log.parquet" in names and "log.csv" not in names
-    capsys.readouterr()
-    assert main(["check", str(folder)]) == 0
-    assert "every invariant holds" in capsys.readouterr().out
-    assert main(["plot", str(folder)]) == 0
-    assert (folder / "report.png").read_bytes()[:8] == PNG_MAGIC
-    html = tmp_path / "replay.html"
-    assert main(["replay", str(folder), "--html", str(html)]) == 0
+    _check_and_plot(folder, capsys)
+    _replay(folder, tmp_path)
     assert main(["compare", str(folder), "--out", str(tmp_path / "c.png")]) == 0
 
 

@@ -161,6 +161,7 @@ class CollisionConstraint:
             return G, h
         if self._first or self._any_inside:
             distances = self.scene.update(data)
+            self.nearest_m = float(distances.min())
         else:  # the common case: no pair within reach needs more than the nearest one
             self.nearest_m, _pair = self.scene.clearance(data)
             if self.nearest_m >= max(self.influence_m, reach_m):
@@ -176,7 +177,6 @@ class CollisionConstraint:
         if self._any_inside:
             within &= ~self._inside
         near = within.nonzero()[0]
-        self.nearest_m = float(distances.min())
         if near.size > self.max_rows:
             near = near[np.argpartition(distances[near], self.max_rows - 1)[: self.max_rows]]
         k = near.size

@@ -90,43 +90,58 @@ def smallest_ratio(limits: np.ndarray, rates: np.ndarray) -> float:
 @_jit
 def damped_pseudo_inverse(task: np.ndarray, rows: int, damping: float, out: np.ndarray) -> None:
     """``out[:, :rows] = T^T (T T^T + mu I)^-1`` for the first ``rows`` rows ``T`` of
-    ``task`` (6, nv): the joint motion that makes a tool motion at least joint speed.
-    Cholesky of the damped Gram matrix (symmetric positive definite for ``mu > 0``)."""
+    ``task`` (6, nv): the joint motion that makes a tool motion at least joint speed."""
+    _solve_damped(task, _gram(task, rows), damping, out)
+
+
+@_jit
+def _gram(task: np.ndarray, rows: int) -> np.ndarray:
+    """The lower triangle of ``T T^T`` (rows, rows) of the first ``rows`` rows of ``task``."""
     n = task.shape[1]
-    gram = np.empty((rows, rows))
+    gram = np.zeros((rows, rows))
     for i in range(rows):
         for j in range(i + 1):
             total = 0.0
             for k in range(n):
                 total += task[i, k] * task[j, k]
             gram[i, j] = total
+    return gram
+
+
+@_jit
+def _solve_damped(task: np.ndarray, gram: np.ndarray, damping: float, out: np.ndarray) -> None:
+    """:func:`damped_pseudo_inverse` from the Gram matrix (left as it is): Cholesky of
+    ``gram + mu I`` (symmetric positive definite for ``mu > 0``), then one solve per joint."""
+    rows = gram.shape[0]
+    n = task.shape[1]
+    factor = gram.copy()
     for i in range(rows):
-        gram[i, i] += damping
-    # in place: the lower triangle of gram becomes L, L L^T = gram
+        factor[i, i] += damping
+    # in place: the lower triangle becomes L, L L^T = gram + mu I
     for j in range(rows):
-        pivot = gram[j, j]
+        pivot = factor[j, j]
         for k in range(j):
-            pivot -= gram[j, k] * gram[j, k]
+            pivot -= factor[j, k] * factor[j, k]
         pivot = math.sqrt(pivot)
-        gram[j, j] = pivot
+        factor[j, j] = pivot
         for i in range(j + 1, rows):
-            total = gram[i, j]
+            total = factor[i, j]
             for k in range(j):
-                total -= gram[i, k] * gram[j, k]
-            gram[i, j] = total / pivot
+                total -= factor[i, k] * factor[j, k]
+            factor[i, j] = total / pivot
     # each column k of T: solve L L^T x = T[:, k]; out[k, :] = x
     x = np.empty(rows)
     for k in range(n):
         for i in range(rows):
             total = task[i, k]
             for m in range(i):
-                total -= gram[i, m] * x[m]
-            x[i] = total / gram[i, i]
+                total -= factor[i, m] * x[m]
+            x[i] = total / factor[i, i]
         for i in range(rows - 1, -1, -1):
             total = x[i]
             for m in range(i + 1, rows):
-                total -= gram[m, i] * x[m]
-            x[i] = total / gram[i, i]
+                total -= factor[m, i] * x[m]
+            x[i] = total / factor[i, i]
         for i in range(rows):
             out[k, i] = x[i]
 
@@ -256,9 +271,10 @@ def build_cycle(
     limited = flags[ACCELERATION_LIMITED]
     jerk_limited = flags[JERK_LIMITED]
     a_max, j_max = limits[A_MAX], limits[J_MAX]
-    damped_pseudo_inverse(jacobian, rows, PSEUDO_INVERSE_DAMPING, null_space_inverse)
+    gram = _gram(jacobian, rows)  # one Gram matrix, two dampings
+    _solve_damped(jacobian, gram, PSEUDO_INVERSE_DAMPING, null_space_inverse)
     if limited:
-        damped_pseudo_inverse(jacobian, rows, CAPABILITY_DAMPING, capability)
+        _solve_damped(jacobian, gram, CAPABILITY_DAMPING, capability)
     largest = 0.0
     for i in range(n):
         for j in range(rows):
@@ -324,15 +340,20 @@ def build_cycle(
         residue = w_q * SINGULAR_POSTURE_SHARE
     else:
         residue = w_q * (SINGULAR_POSTURE_SHARE + singularity * (1.0 - SINGULAR_POSTURE_SHARE))
+    projector = np.empty((n, n))  # J^+ J of the task's rows (symmetric)
+    for i in range(n):
+        for j in range(i + 1):
+            total = 0.0
+            for r in range(rows):
+                total += null_space_inverse[i, r] * jacobian[r, j]
+            projector[i, j] = total
+            projector[j, i] = total
     for i in range(n):
         for j in range(i + 1):
             task_part = 0.0
             for r in range(6):
                 task_part += jacobian[r, i] * task_weights[r] * jacobian[r, j]
-            null_part = 0.0
-            for r in range(rows):
-                null_part += null_space_inverse[i, r] * jacobian[r, j]
-            value = task_part - w_q * null_part
+            value = task_part - w_q * projector[i, j]
             if i == j:
                 value += params[DAMPING] + w_q + residue
             H[i, j] = value
@@ -342,11 +363,8 @@ def build_cycle(
     for i in range(n):
         posture_pull = 0.0
         for j in range(n):
-            null_part = 0.0
-            for r in range(rows):
-                null_part += null_space_inverse[i, r] * jacobian[r, j]
             identity = 1.0 if i == j else 0.0
-            posture_pull += (w_q * (identity - null_part) + (residue if i == j else 0.0)) * (
+            posture_pull += (w_q * (identity - projector[i, j]) + residue * identity) * (
                 posture_error[j]
             )
         task_pull = 0.0
