@@ -359,15 +359,16 @@ class SafetySupervisor:
                 and torque <= lim.release_ratio * lim.torque_limit_n_m
             )
             if not self._relaxing and self.orientation_released and self._stopped is None:
-                stop = Event(
+                blocked = Event(
                     inp.t_s,
                     "relax_blocked",
-                    Action.STOP,
+                    _REACTION["relax_blocked"],  # the reaction table, as for every cause
                     "relaxed with a joint at its limit, the grasp orientation released",
                 )
-                new.append(stop)
-                self.events.append(stop)
-                self._stopped = stop.cause
+                new.append(blocked)
+                self.events.append(blocked)
+                if blocked.action == Action.STOP:
+                    self._stopped = blocked.cause
         if self._stopped is not None:
             self.action = Action.STOP
         elif self._relaxing:
